@@ -1,0 +1,221 @@
+"""The debris model: a checked mesh in metres, its mass properties and body frame.
+
+Frames (DESIGN.md section 3): mesh axes are the file's axes after ``units``/``scale``.
+The debris body frame has its origin at the centre of mass and axes ``R @ mesh_axes``
+where ``R`` comes from ``[debris] orientation``: ``p_body = R (p_mesh - c)``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from ..errors import FormationError, MeshError
+from .frames import quat_to_matrix
+
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+
+
+@dataclass(frozen=True, eq=False)
+class Debris:
+    """A debris object. Arrays are in mesh axes (metres) unless named ``*_body``.
+
+    mesh : trimesh.Trimesh in mesh axes (after units and scale)
+    center_of_mass : (3,) float, mesh axes
+    inertia : (3, 3) float, about the centre of mass, body axes (kg m^2)
+    rotation : (3, 3) float, mesh axes -> body axes
+    """
+
+    mesh: trimesh.Trimesh
+    path: str
+    sha256: str
+    units: str
+    scale: float
+    mass: float
+    center_of_mass: np.ndarray
+    inertia: np.ndarray
+    rho: float
+    size: float
+    rotation: np.ndarray
+    mass_method: str
+    warnings: tuple[str, ...] = field(default=())
+
+    def to_body(self, points) -> np.ndarray:
+        """points : (n, 3) mesh axes -> (n, 3) body frame (origin at the centre of mass)."""
+        return (np.asarray(points, dtype=float) - self.center_of_mass) @ self.rotation.T
+
+    def dir_to_body(self, vectors) -> np.ndarray:
+        """vectors : (n, 3) mesh axes -> (n, 3) body axes."""
+        return np.asarray(vectors, dtype=float) @ self.rotation.T
+
+    def to_mesh(self, points_body) -> np.ndarray:
+        """points_body : (n, 3) body frame -> (n, 3) mesh axes."""
+        return np.asarray(points_body, dtype=float) @ self.rotation + self.center_of_mass
+
+    @property
+    def extents(self) -> np.ndarray:
+        return self.mesh.extents
+
+
+def file_sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def load_mesh(path: str | Path, units: str = "m", scale: float = 1.0) -> trimesh.Trimesh:
+    """Read any mesh trimesh reads, scaled to metres, checked. Raises MeshError."""
+    p = Path(path)
+    if units not in UNITS:
+        raise MeshError(f"units {units!r} unknown (use m, cm or mm)")
+    if not np.isfinite(scale) or scale <= 0:
+        raise MeshError(f"scale {scale!r} must be a positive finite number")
+    if not p.exists():
+        raise MeshError(f"{p}: mesh file not found")
+    if p.is_dir():
+        raise MeshError(f"{p}: is a directory, not a mesh file")
+    if p.stat().st_size == 0:
+        raise MeshError(f"{p}: mesh file is empty")
+    ext = p.suffix.lower().lstrip(".")
+    if ext not in trimesh.available_formats():
+        raise MeshError(f"{p}: unknown mesh format {p.suffix!r} (use STL, OBJ, PLY, GLB/GLTF or OFF)")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            loaded = trimesh.load(str(p), force="mesh", process=False)
+    except Exception as e:  # trimesh raises many types for garbage input
+        raise MeshError(f"{p}: cannot read as a {ext.upper()} mesh ({type(e).__name__}: {e})".splitlines()[0]) from None
+    if not isinstance(loaded, trimesh.Trimesh):
+        raise MeshError(f"{p}: contains no triangle mesh")
+    v = np.asarray(loaded.vertices, dtype=float)
+    f = np.asarray(loaded.faces)
+    if len(v) == 0 or len(f) == 0:
+        raise MeshError(f"{p}: mesh has no faces")
+    if not np.all(np.isfinite(v)):
+        raise MeshError(f"{p}: mesh has non-finite (NaN or inf) vertex coordinates")
+    if f.min() < 0 or f.max() >= len(v):
+        raise MeshError(f"{p}: mesh has face indices out of range")
+    v = v * (UNITS[units] * scale)
+    mesh = trimesh.Trimesh(vertices=v, faces=f, process=True, validate=False)
+    extent = mesh.extents
+    if extent.max() <= 0:
+        raise MeshError(f"{p}: mesh has zero size")
+    area = mesh.area_faces
+    if not np.any(area > 1e-12 * extent.max() ** 2):
+        raise MeshError(f"{p}: mesh has no non-degenerate face")
+    if len(mesh.faces) < 4 or extent.min() <= 1e-6 * extent.max():
+        raise MeshError(
+            f"{p}: mesh is flat (extents {np.round(extent, 6).tolist()} m): a debris needs volume in all three axes"
+        )
+    # drop degenerate faces so normals are defined everywhere
+    keep = area > 1e-14 * extent.max() ** 2
+    if not keep.all():
+        mesh.update_faces(keep)
+        mesh.remove_unreferenced_vertices()
+    return mesh
+
+
+def _plausibility(mesh: trimesh.Trimesh, units: str, path: Path) -> list[str]:
+    ext = float(mesh.extents.max())
+    out = []
+    if ext < 0.2:
+        out.append(
+            f"{path}: largest extent is {ext:.4g} m with --units {units}: looks like a print-scale "
+            "model; use --units mm/cm, --scale or [debris] size"
+        )
+    elif ext > 500.0:
+        out.append(f"{path}: largest extent is {ext:.4g} m with --units {units}: implausibly large for debris")
+    return out
+
+
+def load_debris(path: str | Path, config, units: str = "m", scale: float = 1.0) -> Debris:
+    """Load the mesh and compute the debris model from the ``[debris]`` config table."""
+    p = Path(path).resolve() if Path(path).exists() else Path(path)
+    mesh = load_mesh(p, units, scale)
+    dc = config["debris"]
+    warn: list[str] = []
+    if dc.get("size") is not None:
+        factor = float(dc["size"]) / float(mesh.extents.max())
+        mesh.apply_scale(factor)
+        scale = scale * factor
+    else:
+        warn += _plausibility(mesh, units, p)
+
+    from .massprops import mass_properties  # local: keeps import light for callers of load_mesh
+
+    mp = mass_properties(mesh, dc)
+    rotation = quat_to_matrix(dc.get("orientation", (1.0, 0.0, 0.0, 0.0)))
+    com = mp.center_of_mass
+    inertia = mp.inertia_mesh_axes
+    inertia_body = rotation @ inertia @ rotation.T
+    if dc.get("inertia") is not None:
+        ixx, iyy, izz, ixy, ixz, iyz = dc["inertia"]
+        inertia_body = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        if np.any(np.linalg.eigvalsh(inertia_body) <= 0):
+            raise MeshError("debris.inertia: must be positive definite")
+    rho = dc.get("rho")
+    if rho is None:
+        rho = float(np.max(np.linalg.norm(mesh.vertices - com, axis=1)))
+    size = float(np.linalg.norm(mesh.extents))
+    return Debris(
+        mesh=mesh,
+        path=str(p),
+        sha256=file_sha256(p),
+        units=units,
+        scale=float(scale),
+        mass=mp.mass,
+        center_of_mass=com,
+        inertia=inertia_body,
+        rho=float(rho),
+        size=size,
+        rotation=rotation,
+        mass_method=mp.method,
+        warnings=tuple(warn + list(mp.warnings)),
+    )
+
+
+def project_contacts(debris: Debris, positions, normals=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Project contact positions onto the surface; fill in missing normals.
+
+    positions : (n, 3) mesh axes; normals : (n, 3) outward or None (rows of NaN = missing).
+    Returns (positions_on_surface (n, 3), outward unit normals (n, 3), offsets (n,) m).
+    Raises FormationError when a contact is more than 1% of the debris size off the surface.
+    """
+    pos = np.asarray(positions, dtype=float)
+    if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) == 0:
+        raise FormationError(f"contact positions must be a non-empty list of [x, y, z] (got shape {pos.shape})")
+    if not np.all(np.isfinite(pos)):
+        bad = int(np.where(~np.isfinite(pos).all(axis=1))[0][0])
+        raise FormationError(f"contact {bad}: position is not finite")
+    closest, dist, tri = trimesh.proximity.closest_point(debris.mesh, pos)
+    tol = 0.01 * debris.size
+    far = np.where(dist > tol)[0]
+    if len(far):
+        i = int(far[0])
+        raise FormationError(
+            f"contact {i}: position {pos[i].round(4).tolist()} is {dist[i]:.4g} m off the surface "
+            f"(limit 1% of the debris size = {tol:.4g} m)"
+        )
+    face_n = debris.mesh.face_normals[tri]
+    if normals is None:
+        out_n = face_n.copy()
+    else:
+        nrm = np.asarray(normals, dtype=float)
+        if nrm.shape != pos.shape:
+            raise FormationError(f"contact normals must match positions (shape {nrm.shape} vs {pos.shape})")
+        out_n = nrm.copy()
+        missing = ~np.isfinite(nrm).all(axis=1)
+        out_n[missing] = face_n[missing]
+        lens = np.linalg.norm(out_n, axis=1)
+        if np.any(lens < 1e-12):
+            i = int(np.where(lens < 1e-12)[0][0])
+            raise FormationError(f"contact {i}: normal is zero")
+        out_n = out_n / lens[:, None]
+    return closest, out_n, dist

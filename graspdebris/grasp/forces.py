@@ -1,0 +1,215 @@
+"""Contact-force problems as linear programs (DESIGN.md section 7).
+
+* ``max_stack_acceleration``: the largest acceleration a along the burn axis for which
+  contact forces exist inside the (margin-shrunk) friction cones, with normal force >=
+  f_min, giving the debris m a and zero torque, while every agent's thrust
+  |f_i + m_agent a e| stays within its max thrust. The thrust ball is handled exactly by
+  cutting planes (each violated agent adds the tangent plane at its current thrust).
+* ``allocate_forces``: the minimal-internal-force contact forces for a desired net wrench.
+
+All vectors are in the debris body frame, positions relative to the centre of mass.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linprog
+
+from .contacts import cone_edges
+
+_MAX_CUTS = 60
+
+
+@dataclass(frozen=True)
+class BurnForces:
+    max_acceleration: float  # m/s^2 of the stack (0 if no feasible push exists)
+    acceleration: float  # burn_fraction x max_acceleration
+    contact_forces: np.ndarray  # (n, 3) at ``acceleration``, body frame (on the debris)
+    thrusts: np.ndarray  # (n, 3) agent thrust = contact force + m_agent a e
+    fits_max_thrust: bool
+
+    @property
+    def per_agent_n(self) -> list[float]:
+        return [float(x) for x in np.linalg.norm(self.contact_forces, axis=1)]
+
+
+def _edges(normals, mu_eff: float, m: int) -> np.ndarray:
+    d = -np.asarray(normals, dtype=float)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    if mu_eff <= 0:
+        return d[:, None, :]
+    return cone_edges(d, mu_eff, m)
+
+
+def _wrench_rows(positions, E) -> np.ndarray:
+    """(6, n*k) map from edge multipliers to the net (force, torque) on the debris."""
+    F = E.reshape(-1, 3).T
+    P = np.repeat(np.asarray(positions, dtype=float), E.shape[1], axis=0)
+    T = np.cross(P, E.reshape(-1, 3)).T
+    return np.vstack([F, T])
+
+
+def _thrust_cuts(E, n, k, axis, agent_mass, cuts):
+    """Rows/limits for u . (f_i + m_a a e) <= T for every (agent, u) in ``cuts``."""
+    rows, rhs = [], []
+    for i, u, tmax in cuts:
+        row = np.zeros(n * k + 1)
+        row[i * k : (i + 1) * k] = E[i] @ u
+        row[-1] = agent_mass * float(u @ axis)
+        rows.append(row)
+        rhs.append(tmax)
+    return rows, rhs
+
+
+def max_stack_acceleration(
+    positions,
+    normals,
+    mu: float,
+    m: int,
+    debris_mass: float,
+    agent_mass: float,
+    max_thrust: float,
+    margin: float = 0.7,
+    f_min: float = 0.0,
+    axis=(0.0, 1.0, 0.0),
+    burn_fraction: float = 0.8,
+) -> BurnForces:
+    """Max feasible stack acceleration along ``axis`` and the forces at burn_fraction of it.
+
+    positions, normals : (n, 3) body frame (normals outward).
+    """
+    p = np.asarray(positions, dtype=float)
+    n = len(p)
+    e = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    E = _edges(normals, margin * mu, m)
+    k = E.shape[1]
+    A = _wrench_rows(p, E)
+    # equality: A lam - M a [e; 0] = 0
+    A_eq = np.hstack([A, -debris_mass * np.concatenate([e, np.zeros(3)])[:, None]])
+    b_eq = np.zeros(6)
+    # normal force >= f_min: -sum_j lam_ij <= -f_min
+    base_rows, base_rhs = [], []
+    for i in range(n):
+        row = np.zeros(n * k + 1)
+        row[i * k : (i + 1) * k] = -1.0
+        base_rows.append(row)
+        base_rhs.append(-f_min)
+    cuts = [(i, s * np.eye(3)[j], max_thrust) for i in range(n) for j in range(3) for s in (1.0, -1.0)]
+    c = np.zeros(n * k + 1)
+    c[-1] = -1.0
+    a_max = 0.0
+    for _ in range(_MAX_CUTS):
+        rows, rhs = _thrust_cuts(E, n, k, e, agent_mass, cuts)
+        res = linprog(
+            c,
+            A_ub=np.array(base_rows + rows),
+            b_ub=np.array(base_rhs + rhs),
+            A_eq=A_eq,
+            b_eq=b_eq,
+            bounds=(0, None),
+            method="highs",
+        )
+        if res.status != 0:
+            a_max = 0.0
+            break
+        lam = res.x[:-1].reshape(n, k)
+        a = float(res.x[-1])
+        thrust = np.einsum("nk,nkd->nd", lam, E) + agent_mass * a * e
+        norms = np.linalg.norm(thrust, axis=1)
+        viol = norms > max_thrust * (1 + 1e-7)
+        a_max = a
+        if not np.any(viol):
+            break
+        for i in np.where(viol)[0]:
+            cuts.append((int(i), thrust[i] / norms[i], max_thrust))
+    if a_max <= 0.0:
+        z = np.zeros((n, 3))
+        return BurnForces(0.0, 0.0, z, z.copy(), False)
+    # conservative: shrink slightly for the cutting-plane tolerance
+    a_burn = burn_fraction * a_max
+    f = allocate_forces(p, normals, mu, m, debris_mass * a_burn * e, np.zeros(3), margin, f_min,
+                        agent_mass * a_burn * e, max_thrust)
+    if f is None:
+        z = np.zeros((n, 3))
+        return BurnForces(a_max, a_burn, z, z.copy(), False)
+    thrusts = f + agent_mass * a_burn * e
+    fits = bool(np.all(np.linalg.norm(thrusts, axis=1) <= max_thrust * (1 + 1e-6)))
+    return BurnForces(a_max, a_burn, f, thrusts, fits)
+
+
+def allocate_forces(
+    positions,
+    normals,
+    mu: float,
+    m: int,
+    force,
+    torque,
+    margin: float = 0.7,
+    f_min: float = 0.0,
+    agent_force=None,
+    max_thrust: float | None = None,
+) -> np.ndarray | None:
+    """Contact forces (n, 3) on the debris with sum f = force, sum p x f = torque, each
+    inside margin x its friction cone with normal >= f_min, minimising the total normal
+    force (the internal squeeze). With ``max_thrust``, |f_i + agent_force| <= max_thrust
+    (cutting planes). None if infeasible."""
+    p = np.asarray(positions, dtype=float)
+    n = len(p)
+    E = _edges(normals, margin * mu, m)
+    k = E.shape[1]
+    A = _wrench_rows(p, E)
+    b = np.concatenate([np.asarray(force, float), np.asarray(torque, float)])
+    c = np.ones(n * k)
+    rows, rhs = [], []
+    for i in range(n):
+        row = np.zeros(n * k)
+        row[i * k : (i + 1) * k] = -1.0
+        rows.append(row)
+        rhs.append(-f_min)
+    af = np.zeros(3) if agent_force is None else np.asarray(agent_force, float)
+    if max_thrust is not None:
+        for i in range(n):
+            for j in range(3):
+                for s in (1.0, -1.0):
+                    u = s * np.eye(3)[j]
+                    row = np.zeros(n * k)
+                    row[i * k : (i + 1) * k] = E[i] @ u
+                    rows.append(row)
+                    rhs.append(max_thrust - af @ u)
+    for _ in range(_MAX_CUTS):
+        res = linprog(c, A_ub=np.array(rows), b_ub=np.array(rhs), A_eq=A, b_eq=b, bounds=(0, None), method="highs")
+        if res.status != 0:
+            return None
+        lam = res.x.reshape(n, k)
+        f = np.einsum("nk,nkd->nd", lam, E)
+        if max_thrust is None:
+            return f
+        t = f + af
+        norms = np.linalg.norm(t, axis=1)
+        viol = norms > max_thrust * (1 + 1e-7)
+        if not np.any(viol):
+            return f
+        for i in np.where(viol)[0]:
+            u = t[i] / norms[i]
+            row = np.zeros(n * k)
+            row[i * k : (i + 1) * k] = E[i] @ u
+            rows.append(row)
+            rhs.append(max_thrust - af @ u)
+    return f
+
+
+def form_closure(positions, normals, rho: float) -> bool:
+    """First-order form closure: the frictionless contact wrenches positively span R^6.
+
+    LP: rank 6 and some lambda >= 1 with sum lambda_i w_i = 0.
+    """
+    p = np.asarray(positions, dtype=float)
+    d = -np.asarray(normals, dtype=float)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    Wn = np.hstack([d, np.cross(p, d) / rho]).T  # (6, n)
+    if p.shape[0] < 7 or np.linalg.matrix_rank(Wn, tol=1e-9) < 6:
+        return False
+    res = linprog(np.zeros(p.shape[0]), A_eq=Wn, b_eq=np.zeros(6), bounds=(1.0, None), method="highs")
+    return res.status == 0

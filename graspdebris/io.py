@@ -1,0 +1,218 @@
+"""Formation, plan and report files (JSON), written atomically.
+
+Contact positions in every file are in the mesh's axes, metres after units and scale;
+normals are outward (DESIGN.md section 3).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import FormationError
+
+PLAN_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Formation:
+    """positions, normals : (n, 3) mesh axes (normals outward, NaN rows = not given)."""
+
+    positions: np.ndarray
+    normals: np.ndarray | None
+    metrics: dict | None = None
+    burn_forces: dict | None = None
+
+    def to_json(self) -> dict:
+        out: dict[str, Any] = {
+            "contacts": [
+                {"position": [float(x) for x in p], "normal": [float(x) for x in n]}
+                for p, n in zip(self.positions, self.normals)
+            ]
+        }
+        if self.metrics is not None:
+            out["metrics"] = self.metrics
+        if self.burn_forces is not None:
+            out["burn_forces"] = self.burn_forces
+        return out
+
+
+@dataclass(frozen=True)
+class Plan:
+    mesh: str
+    mesh_sha256: str
+    units: str
+    scale: float
+    config: dict
+    seed: int
+    objective: str
+    formations: tuple[Formation, ...]
+    search: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        out = {
+            "version": PLAN_VERSION,
+            "mesh": self.mesh,
+            "mesh_sha256": self.mesh_sha256,
+            "units": self.units,
+            "scale": self.scale,
+            "config": self.config,
+            "seed": self.seed,
+            "objective": self.objective,
+            "formations": [f.to_json() for f in self.formations],
+            "search": self.search,
+        }
+        out.update(self.extra)
+        return out
+
+
+def _finite_json(obj):
+    """Replace non-finite floats (inf: unbounded rejection) by None so the JSON is strict."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite_json(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return _finite_json(obj.item())
+    if isinstance(obj, np.ndarray):
+        return _finite_json(obj.tolist())
+    return obj
+
+
+def dumps(obj) -> str:
+    return json.dumps(_finite_json(obj), indent=2, allow_nan=False)
+
+
+def write_atomic(path: str | Path, text: str | bytes) -> None:
+    """Write to a temporary file in the same folder, then rename over ``path``."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    mode = "wb" if isinstance(text, bytes) else "w"
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    try:
+        with os.fdopen(fd, mode) as f:
+            f.write(text)
+        os.replace(tmp, p)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def write_json(path: str | Path, obj) -> None:
+    write_atomic(path, dumps(obj) + "\n")
+
+
+def read_json(path: str | Path, what: str = "JSON") -> Any:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise FormationError(f"{p}: {what} file not found") from None
+    except IsADirectoryError:
+        raise FormationError(f"{p}: is a directory, not a {what} file") from None
+    except UnicodeDecodeError:
+        raise FormationError(f"{p}: not a text (UTF-8) {what} file") from None
+    except OSError as e:
+        raise FormationError(f"{p}: cannot read ({e.strerror})") from None
+    if not text.strip():
+        raise FormationError(f"{p}: {what} file is empty")
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise FormationError(f"{p}: invalid JSON ({e.msg} at line {e.lineno} column {e.colno})") from None
+
+
+def is_plan(data: Any) -> bool:
+    return isinstance(data, dict) and "formations" in data
+
+
+def parse_contacts(items: Any, source: str) -> Formation:
+    """``[{"position": [x, y, z], "normal": [nx, ny, nz]?}, ...]`` -> Formation."""
+    if not isinstance(items, list):
+        raise FormationError(f"{source}: 'contacts' must be a list")
+    if len(items) == 0:
+        raise FormationError(f"{source}: formation has no contacts")
+    pos, nrm = [], []
+    for i, c in enumerate(items):
+        if not isinstance(c, dict) or "position" not in c:
+            raise FormationError(f"{source}: contact {i} must be an object with a 'position'")
+        unknown = set(c) - {"position", "normal"}
+        if unknown:
+            raise FormationError(f"{source}: contact {i} has unknown key(s) {sorted(unknown)}")
+        p = _vec3(c["position"], f"{source}: contact {i} position")
+        pos.append(p)
+        if c.get("normal") is None:
+            nrm.append([math.nan] * 3)
+        else:
+            nv = _vec3(c["normal"], f"{source}: contact {i} normal")
+            if math.sqrt(sum(x * x for x in nv)) < 1e-12:
+                raise FormationError(f"{source}: contact {i} normal is zero")
+            nrm.append(nv)
+    return Formation(np.array(pos, dtype=float), np.array(nrm, dtype=float))
+
+
+def _vec3(v: Any, where: str) -> list[float]:
+    if not isinstance(v, (list, tuple)) or len(v) != 3:
+        raise FormationError(f"{where} must be a list of 3 numbers (got {v!r})")
+    out = []
+    for x in v:
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise FormationError(f"{where} must be a list of 3 numbers (got {v!r})")
+        if not math.isfinite(x):
+            raise FormationError(f"{where} is not finite (got {v!r})")
+        out.append(float(x))
+    return out
+
+
+def load_formation(path: str | Path, index: int = 0) -> tuple[Formation, dict | None]:
+    """A formation file, or formation ``index`` of a plan file. Returns (formation, plan or None)."""
+    data = read_json(path, "formation")
+    src = str(path)
+    if is_plan(data):
+        forms = data["formations"]
+        if not isinstance(forms, list) or not forms:
+            raise FormationError(f"{src}: plan has no formations")
+        if not (0 <= index < len(forms)):
+            raise FormationError(f"{src}: --index {index} out of range (plan has {len(forms)} formations)")
+        f = forms[index]
+        if not isinstance(f, dict):
+            raise FormationError(f"{src}: formation {index} must be an object")
+        return parse_contacts(f.get("contacts"), f"{src} formation {index}"), data
+    if not isinstance(data, dict) or "contacts" not in data:
+        raise FormationError(f"{src}: not a formation file (expected an object with 'contacts')")
+    return parse_contacts(data["contacts"], src), None
+
+
+def load_plan(path: str | Path) -> dict:
+    """A plan file (dict), checked for the keys every consumer needs."""
+    data = read_json(path, "plan")
+    src = str(path)
+    if not isinstance(data, dict):
+        raise FormationError(f"{src}: not a plan file (expected a JSON object)")
+    if "formations" not in data:
+        if "contacts" in data:
+            raise FormationError(f"{src}: is a formation file, not a plan (run 'graspdebris plan' first)")
+        raise FormationError(f"{src}: not a plan file (no 'formations')")
+    for key in ("mesh", "mesh_sha256", "config", "formations"):
+        if key not in data:
+            raise FormationError(f"{src}: plan is missing {key!r}")
+    if data.get("version") != PLAN_VERSION:
+        raise FormationError(f"{src}: plan version {data.get('version')!r} not supported (expected {PLAN_VERSION})")
+    if not isinstance(data["formations"], list) or not data["formations"]:
+        raise FormationError(f"{src}: plan has no formations")
+    if not isinstance(data["config"], dict):
+        raise FormationError(f"{src}: plan 'config' must be an object")
+    return data

@@ -1,0 +1,1 @@
+"""Formation planner: candidates, feasibility, search, ranking."""

@@ -1,0 +1,1 @@
+"""MuJoCo validation (the only package that imports mujoco and coacd)."""
