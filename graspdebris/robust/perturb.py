@@ -1,0 +1,222 @@
+"""The error model of robustness sweeps: sample what reality gets wrong, apply it to a plan.
+
+Errors (``[sweep]`` config table; every draw from a seeded ``numpy.random.Generator``):
+
+- contact placement: each agent lands uniformly within ``placement_radius`` (m) of its planned
+  contact, on the surface (tangent-plane offset, projected back onto the mesh);
+- friction coefficient: ``mu (1 + friction_spread z)``;
+- debris mass: ``m (1 + mass_spread z)``; centre of mass: ``+ com_spread x size x z3`` (mesh axes);
+- thrust magnitude per agent: ``max_thrust (1 + thrust_spread z)``;
+- thrust pointing per agent: a tilt of ``|pointing_error_deg z|`` about a random axis
+  perpendicular to the burn axis;
+- agent timing: each agent starts thrusting ``|timing_spread z|`` s late.
+
+z are standard normal draws, clipped so values stay physical. Run ``i`` of a sweep draws from
+``SeedSequence(seed).spawn(n)[i]``: its errors do not depend on how many runs there are, nor on
+which worker or machine runs it.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError
+
+# clipping bounds (fractions of the nominal value)
+_MIN_SCALE = {"friction": 0.05, "mass": 0.2, "thrust": 0.05}
+
+FACTOR_UNITS = {
+    "placement": "m",
+    "friction": "x",
+    "mass": "x",
+    "com_offset": "m",
+    "thrust_min": "x",
+    "pointing": "deg",
+    "timing": "s",
+}
+"""The scalar summary of each error (the columns of the failure table) and its unit."""
+
+
+@dataclass(frozen=True)
+class ErrorModel:
+    """Spreads of the sampled errors (``[sweep]`` keys of the same names)."""
+
+    placement_radius: float = 0.05
+    friction_spread: float = 0.2
+    mass_spread: float = 0.1
+    com_spread: float = 0.01
+    thrust_spread: float = 0.05
+    pointing_error_deg: float = 1.0
+    timing_spread: float = 0.2
+
+    @classmethod
+    def from_config(cls, cfg) -> "ErrorModel":
+        s = cfg["sweep"]
+        return cls(**{k: float(s[k]) for k in cls.__dataclass_fields__ if k in s})
+
+    def to_json(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+@dataclass(frozen=True, eq=False)
+class ErrorSample:
+    """One run's errors for a formation of n agents.
+
+    placement_offset : (n, 2) tangent-plane offsets (m) in each contact's (u, v) basis
+    friction_scale, mass_scale : float, multiply the nominal values
+    com_offset : (3,) m, mesh axes
+    thrust_scale : (n,) multiply each agent's max thrust
+    pointing_axis : (n, 3) unit, debris body axes, perpendicular to the burn axis (+y)
+    pointing_deg : (n,) tilt of each agent's thrust about its pointing_axis
+    start_delay : (n,) s, each agent's late start of thrust
+    """
+
+    placement_offset: np.ndarray
+    friction_scale: float
+    mass_scale: float
+    com_offset: np.ndarray
+    thrust_scale: np.ndarray
+    pointing_axis: np.ndarray
+    pointing_deg: np.ndarray
+    start_delay: np.ndarray
+
+    def factors(self) -> dict[str, float]:
+        """Scalar summary per error (keys of FACTOR_UNITS): worst agent where there are several."""
+        return {
+            "placement": float(np.max(np.linalg.norm(self.placement_offset, axis=1))),
+            "friction": float(self.friction_scale),
+            "mass": float(self.mass_scale),
+            "com_offset": float(np.linalg.norm(self.com_offset)),
+            "thrust_min": float(np.min(self.thrust_scale)),
+            "pointing": float(np.max(self.pointing_deg)),
+            "timing": float(np.max(self.start_delay)),
+        }
+
+    def to_json(self) -> dict:
+        return {
+            "placement_offset": self.placement_offset.tolist(),
+            "friction_scale": float(self.friction_scale),
+            "mass_scale": float(self.mass_scale),
+            "com_offset": self.com_offset.tolist(),
+            "thrust_scale": self.thrust_scale.tolist(),
+            "pointing_axis": self.pointing_axis.tolist(),
+            "pointing_deg": self.pointing_deg.tolist(),
+            "start_delay": self.start_delay.tolist(),
+        }
+
+    @classmethod
+    def nominal(cls, n: int) -> "ErrorSample":
+        """No error at all (for a reference run)."""
+        ax = np.tile([1.0, 0.0, 0.0], (n, 1))
+        return cls(np.zeros((n, 2)), 1.0, 1.0, np.zeros(3), np.ones(n), ax, np.zeros(n), np.zeros(n))
+
+
+def run_rngs(seed: int, runs: int) -> list[np.random.Generator]:
+    """One independent Generator per run: run i's stream depends only on (seed, i)."""
+    if runs < 0:
+        raise ConfigError(f"runs must be >= 0 (got {runs})")
+    return [np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(runs)]
+
+
+def sample_errors(model: ErrorModel, n_agents: int, size: float, rng: np.random.Generator) -> ErrorSample:
+    """Draw one run's errors. size : debris bounding-box diagonal (m), scales the CoM error.
+
+    Draw order is fixed (so a seed reproduces a sample exactly): placement radius and angle,
+    friction, mass, CoM, thrust, pointing axis angle and tilt, start delay.
+    """
+    n = int(n_agents)
+    r = model.placement_radius * np.sqrt(rng.random(n))  # uniform over the disk
+    phi = 2.0 * np.pi * rng.random(n)
+    offset = np.stack([r * np.cos(phi), r * np.sin(phi)], axis=1)
+    fric = max(_MIN_SCALE["friction"], 1.0 + model.friction_spread * rng.standard_normal())
+    mass = max(_MIN_SCALE["mass"], 1.0 + model.mass_spread * rng.standard_normal())
+    com = model.com_spread * float(size) * rng.standard_normal(3)
+    thrust = np.maximum(_MIN_SCALE["thrust"], 1.0 + model.thrust_spread * rng.standard_normal(n))
+    psi = 2.0 * np.pi * rng.random(n)  # axis perpendicular to +y: (cos psi, 0, sin psi)
+    axis = np.stack([np.cos(psi), np.zeros(n), np.sin(psi)], axis=1)
+    tilt = np.minimum(45.0, np.abs(model.pointing_error_deg * rng.standard_normal(n)))
+    delay = np.abs(model.timing_spread * rng.standard_normal(n))
+    return ErrorSample(offset, float(fric), float(mass), com, thrust, axis, tilt, delay)
+
+
+def tangent_basis(normals) -> tuple[np.ndarray, np.ndarray]:
+    """normals : (n, 3) outward unit -> (u (n, 3), v (n, 3)) spanning each tangent plane.
+
+    DESIGN.md section 4's rule on the inward normal d: u = d x X, or d x Y when |d . X| >= 0.9.
+    """
+    d = -np.asarray(normals, dtype=float)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    ref = np.where((np.abs(d[:, 0]) >= 0.9)[:, None], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0])
+    u = np.cross(d, ref)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(d, u)
+    return u, v
+
+
+def perturb_contacts(mesh, positions, normals, offset) -> tuple[np.ndarray, np.ndarray]:
+    """Move contacts by tangent-plane offsets and back onto the surface.
+
+    mesh : trimesh.Trimesh (mesh axes); positions, normals : (n, 3); offset : (n, 2) m.
+    Returns (positions (n, 3) on the surface, outward face normals (n, 3) there).
+    """
+    import trimesh
+
+    p = np.asarray(positions, dtype=float)
+    nrm = np.asarray(normals, dtype=float)
+    u, v = tangent_basis(nrm)
+    moved = p + offset[:, :1] * u + offset[:, 1:2] * v
+    closest, _, tri = trimesh.proximity.closest_point(mesh, moved)
+    return np.asarray(closest, dtype=float), np.asarray(mesh.face_normals[tri], dtype=float)
+
+
+@dataclass(frozen=True, eq=False)
+class PerturbedCase:
+    """A plan as reality has it: ``plan`` (a copy, formation ``index`` moved), ``config``
+    (the plan's config with the true friction, debris mass and centre of mass), and
+    ``agents``: per-agent truths no config key holds (thrust scale, pointing, start delay)."""
+
+    plan: dict
+    index: int
+    config: dict
+    agents: dict
+
+
+def apply_errors(plan: dict, index: int, cfg, debris, sample: ErrorSample) -> PerturbedCase:
+    """Apply one run's errors to (plan, config); the inputs are not modified.
+
+    plan : plan dict (``io.load_plan``); cfg : the resolved Config the validation would use;
+    debris : the loaded Debris (mesh axes; its mass and centre of mass are the nominal ones).
+    Formation ``index``'s contacts move on the surface; its ``burn_forces`` stay the planned
+    ones (the mission flies the planned burn, not one re-planned for the true placement).
+    """
+    out = copy.deepcopy(plan)
+    form = out["formations"][index]
+    contacts = form["contacts"]
+    n = len(contacts)
+    if sample.placement_offset.shape != (n, 2):
+        raise ConfigError(f"error sample is for {len(sample.placement_offset)} agents, formation {index} has {n}")
+    pos = np.array([c["position"] for c in contacts], dtype=float)
+    nrm = np.array([c.get("normal") or [np.nan] * 3 for c in contacts], dtype=float)
+    if not np.isfinite(nrm).all():
+        from ..geometry import project_contacts
+
+        _, nrm, _ = project_contacts(debris, pos, nrm)
+    new_pos, new_nrm = perturb_contacts(debris.mesh, pos, nrm, sample.placement_offset)
+    form["contacts"] = [{"position": p.tolist(), "normal": q.tolist()} for p, q in zip(new_pos, new_nrm)]
+    form.pop("metrics", None)  # metrics were of the planned contacts
+    c = cfg.to_dict()
+    c.setdefault("grasp", {})["friction"] = float(cfg["grasp"]["friction"]) * sample.friction_scale
+    c.setdefault("debris", {})["mass"] = float(debris.mass) * sample.mass_scale
+    c["debris"]["center_of_mass"] = (np.asarray(debris.center_of_mass, dtype=float) + sample.com_offset).tolist()
+    agents = {
+        "thrust_scale": sample.thrust_scale.tolist(),
+        "max_thrust": (float(cfg["agents"]["max_thrust"]) * sample.thrust_scale).tolist(),
+        "pointing_axis": sample.pointing_axis.tolist(),
+        "pointing_deg": sample.pointing_deg.tolist(),
+        "start_delay": sample.start_delay.tolist(),
+    }
+    out["config"] = c
+    return PerturbedCase(out, int(index), c, agents)

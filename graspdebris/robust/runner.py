@@ -1,0 +1,166 @@
+"""Map a picklable function over jobs: in-process, on a local process pool, or on Ray.
+
+``run_jobs(fn, jobs, workers=N)`` uses a ``concurrent.futures.ProcessPoolExecutor`` with the
+``spawn`` start method (safe with MuJoCo's threads and on every OS); ``ray="auto"`` or
+``ray="HOST:6379"`` sends the same calls to a Ray cluster (optional extra
+``graspdebris[cluster]``). Results come back in job order whatever the backend, so a seeded
+sweep gives the same results on one core, a pool or a cluster. ``fn`` must be a module-level
+function (picklable) that raises only for bugs: a job's expected failures belong in its result.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+from ..errors import GraspDebrisError, UsageError
+
+
+class BackendError(GraspDebrisError):
+    """A parallel backend (process pool, Ray) could not start or lost a job."""
+
+
+@dataclass(frozen=True)
+class Backend:
+    """Where the jobs ran: kind "serial", "pool" or "ray"; workers; Ray address (or None)."""
+
+    kind: str
+    workers: int
+    address: str | None = None
+
+    def to_json(self) -> dict:
+        return {"kind": self.kind, "workers": self.workers, "address": self.address}
+
+
+def default_workers() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
+
+
+def _init_worker() -> None:
+    # one BLAS/OpenMP thread per worker process: N workers on N cores, no oversubscription
+    for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(k, "1")
+
+
+def _call(fn: Callable, job: Any) -> Any:
+    return fn(job)
+
+
+def run_jobs(
+    fn: Callable[[Any], Any],
+    jobs: Sequence[Any],
+    workers: int = 1,
+    ray: str | None = None,
+    on_result: Callable[[int, Any], None] | None = None,
+) -> tuple[list[Any], Backend]:
+    """``[fn(job) for job in jobs]`` in parallel; returns (results in job order, Backend).
+
+    workers : local processes (1 = in this process); ray : None, "auto" (an existing cluster
+    this machine belongs to, else a new local Ray) or "HOST:PORT". on_result(i, result) is
+    called as each job finishes (any order): for progress bars.
+    """
+    if workers < 1:
+        raise UsageError(f"--workers must be >= 1 (got {workers})")
+    jobs = list(jobs)
+    if ray is not None:
+        return _run_ray(fn, jobs, ray, workers, on_result)
+    if workers == 1 or len(jobs) <= 1:
+        out = []
+        for i, job in enumerate(jobs):
+            r = fn(job)
+            out.append(r)
+            if on_result:
+                on_result(i, r)
+        return out, Backend("serial", 1)
+    n = min(workers, len(jobs))
+    results: list[Any] = [None] * len(jobs)
+    ctx = multiprocessing.get_context("spawn")
+    try:
+        with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_init_worker) as ex:
+            futs = {ex.submit(_call, fn, job): i for i, job in enumerate(jobs)}
+            for fut in as_completed(futs):
+                i = futs[fut]
+                results[i] = fut.result()
+                if on_result:
+                    on_result(i, results[i])
+    except GraspDebrisError:
+        raise
+    except (OSError, RuntimeError) as e:  # BrokenProcessPool is a RuntimeError
+        raise BackendError(f"process pool failed ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})") from None
+    return results, Backend("pool", n)
+
+
+def _import_ray():
+    try:
+        import ray  # noqa: PLC0415 (optional extra)
+    except ImportError:
+        raise BackendError("--ray needs Ray: pip install 'graspdebris[cluster]'") from None
+    return ray
+
+
+def ray_init(address: str, num_cpus: int | None = None):
+    """Connect to (or start) Ray. "auto": the cluster this machine is part of, else local."""
+    ray = _import_ray()
+    if ray.is_initialized():
+        return ray
+    import logging
+
+    kw: dict[str, Any] = {"ignore_reinit_error": True, "log_to_driver": False, "include_dashboard": False,
+                          "logging_level": logging.WARNING}
+    try:
+        if address == "auto":
+            try:
+                ray.init(address="auto", **kw)
+            except (ConnectionError, RuntimeError, ValueError):
+                if num_cpus:
+                    kw["num_cpus"] = num_cpus
+                ray.init(**kw)
+        else:
+            ray.init(address=address, **kw)
+    except GraspDebrisError:
+        raise
+    except Exception as e:  # Ray raises many types (ConnectionError, RuntimeError, ...)
+        raise BackendError(f"cannot connect to Ray at {address!r} ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})") from None
+    return ray
+
+
+def _run_ray(fn, jobs, address, workers, on_result):
+    ray = ray_init(address, num_cpus=workers if workers > 1 else None)
+    remote = ray.remote(num_cpus=1, max_retries=1)(_call)
+    fn_ref = ray.put(fn)
+    refs = [remote.remote(fn_ref, job) for job in jobs]
+    index = {r: i for i, r in enumerate(refs)}
+    results: list[Any] = [None] * len(jobs)
+    pending = list(refs)
+    try:
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                i = index[ref]
+                results[i] = ray.get(ref)
+                if on_result:
+                    on_result(i, results[i])
+    except GraspDebrisError:
+        raise
+    except Exception as e:  # RayTaskError wraps the worker's exception
+        cause = getattr(e, "cause", None)
+        if isinstance(cause, GraspDebrisError):
+            raise cause from None
+        raise BackendError(f"Ray job failed ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})") from None
+    ctx = ray.get_runtime_context()
+    addr = address if address != "auto" else getattr(ctx, "gcs_address", None)
+    nodes = int(ray.cluster_resources().get("CPU", 0))
+    return results, Backend("ray", nodes, addr)
+
+
+def ray_shutdown() -> None:
+    """Disconnect from Ray (a local instance started by ray_init stops)."""
+    try:
+        import ray
+    except ImportError:
+        return
+    if ray.is_initialized():
+        ray.shutdown()

@@ -1,0 +1,294 @@
+"""Robustness sweep: validate one formation R times under sampled errors, find what breaks it.
+
+``run_sweep(plan, index, cfg, runs, seed)`` samples each run's errors in this process
+(``perturb``), applies them to copies of the plan, and maps one validation per run over a
+process pool or a Ray cluster (``runner``). Results: success rate with a Wilson interval and a
+table of which error drives failures (``stats.factor_table``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..errors import GraspDebrisError, UsageError
+from .perturb import FACTOR_UNITS, ErrorModel, apply_errors, run_rngs, sample_errors
+from .runner import Backend, run_jobs
+from .stats import FactorRow, factor_table, wilson_interval
+
+SWEEP_VERSION = 1
+
+# keyword -> failure kind, first match wins (the validation's failure strings name the criterion)
+_KINDS = (
+    ("unstable", "unstable"),
+    ("nan", "unstable"),
+    ("penetration", "unstable"),
+    ("burn time", "burn_time"),
+    ("burn would take", "burn_time"),
+    ("max_burn_time", "burn_time"),
+    ("disturbance", "disturbance"),
+    ("lost", "contact_lost"),
+    ("slip", "slip"),
+    ("rotation", "rotation"),
+    ("rotat", "rotation"),
+    ("clip", "saturation"),
+    ("saturat", "saturation"),
+    ("delta_v", "delta_v"),
+    ("dv", "delta_v"),
+    ("error", "error"),
+)
+
+
+def failure_kind(text: str) -> str:
+    """Classify a validation failure string (``slip``, ``rotation``, ``contact_lost``, ...)."""
+    t = text.lower()
+    for key, kind in _KINDS:
+        if key in t:
+            return kind
+    return "other"
+
+
+@dataclass(frozen=True)
+class SweepJob:
+    """One run: the perturbed plan and config, per-agent truths, and how to validate."""
+
+    run: int
+    plan: dict
+    index: int
+    config: dict
+    agents: dict
+    factors: dict
+    errors: dict
+    validator: Callable[["SweepJob"], dict] | None = None
+    mesh_bytes: bytes | None = None
+
+
+def _materialise_mesh(job: SweepJob) -> dict:
+    """On a machine without the plan's mesh file (a Ray node), write the bytes that travelled."""
+    plan = job.plan
+    if job.mesh_bytes is None or Path(plan["mesh"]).is_file():
+        return plan
+    sha = hashlib.sha256(job.mesh_bytes).hexdigest()
+    d = Path(tempfile.gettempdir()) / "graspdebris-meshes"
+    d.mkdir(parents=True, exist_ok=True)
+    p = d / f"{sha}{Path(plan['mesh']).suffix}"
+    if not p.is_file():
+        from ..io import write_atomic
+
+        write_atomic(p, job.mesh_bytes)
+    return {**plan, "mesh": str(p)}
+
+
+def sim_validator(job: SweepJob) -> dict:
+    """Validate one perturbed run in MuJoCo; returns the validation report as a dict."""
+    from ..sim import validate_for_sweep  # noqa: PLC0415 (MuJoCo only in workers that need it)
+
+    return validate_for_sweep(_materialise_mesh(job), job.index, job.config, job.agents)
+
+
+def run_job(job: SweepJob) -> dict:
+    """Worker entry point: one run's result dict. Expected failures (a contact that cannot be
+    placed, an unstable simulation) become a failed run, not an exception."""
+    t0 = time.perf_counter()
+    validator = job.validator or sim_validator
+    try:
+        report = validator(job)
+        passed = bool(report.get("passed", False))
+        failures = [str(f) for f in report.get("failures", [])]
+    except GraspDebrisError as e:
+        report, passed, failures = None, False, [f"error: {str(e).splitlines()[0] if str(e) else type(e).__name__}"]
+    return {
+        "run": job.run,
+        "passed": passed,
+        "failures": failures,
+        "failure_kinds": sorted({failure_kind(f) for f in failures}),
+        "factors": job.factors,
+        "errors": job.errors,
+        "report": report,
+        "wall_s": time.perf_counter() - t0,
+    }
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """A finished sweep. results : one dict per run (``run_job``), in run order."""
+
+    plan: str
+    index: int
+    runs: int
+    seed: int
+    model: ErrorModel
+    burn_window: float
+    backend: Backend
+    results: tuple[dict, ...]
+    passed: int
+    confidence: float
+    interval: tuple[float, float]
+    factors: tuple[FactorRow, ...]
+    failure_kinds: dict
+    wall_s: float
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def success_rate(self) -> float:
+        return self.passed / self.runs if self.runs else 0.0
+
+    def factor_values(self) -> dict[str, np.ndarray]:
+        """name -> (runs,) factor values in run order."""
+        return {k: np.array([r["factors"][k] for r in self.results], dtype=float) for k in FACTOR_UNITS}
+
+    def outcomes(self) -> np.ndarray:
+        """(runs,) bool, True = passed."""
+        return np.array([r["passed"] for r in self.results], dtype=bool)
+
+    def to_json(self) -> dict:
+        return {
+            "version": SWEEP_VERSION,
+            "plan": self.plan,
+            "formation_index": self.index,
+            "runs": self.runs,
+            "seed": self.seed,
+            "error_model": self.model.to_json(),
+            "burn_window": self.burn_window,
+            "backend": self.backend.to_json(),
+            "success": {
+                "passed": self.passed,
+                "runs": self.runs,
+                "rate": self.success_rate,
+                "confidence": self.confidence,
+                "interval": list(self.interval),
+                "method": "wilson",
+            },
+            "failure_drivers": [r.to_json() for r in self.factors],
+            "failure_kinds": self.failure_kinds,
+            "results": list(self.results),
+            "wall_s": self.wall_s,
+            **self.extra,
+        }
+
+
+def load_plan_debris(plan: dict, cfg):
+    """The plan's debris, loaded as the plan was made (units, scale, [debris] size)."""
+    from ..geometry import load_debris
+
+    scale = float(plan.get("scale", 1.0))
+    return load_debris(plan["mesh"], cfg, plan.get("units", "m"), 1.0 if cfg.get("debris", "size") else scale)
+
+
+def sweep_config(plan: dict, config_path=None, overrides: dict | None = None):
+    """The config a sweep runs with: defaults <- the plan's config <- --config <- overrides."""
+    from ..config import load_config
+
+    return load_config(config_path, overrides=overrides, base=plan.get("config") or None)
+
+
+def make_jobs(plan: dict, index: int, cfg, debris, runs: int, seed: int,
+              validator: Callable | None = None, ship_mesh: bool = False) -> list[SweepJob]:
+    """Sample and apply every run's errors (deterministic in (seed, run))."""
+    forms = plan.get("formations") or []
+    if not 0 <= index < len(forms):
+        raise UsageError(f"--index {index} out of range (plan has {len(forms)} formations)")
+    n = len(forms[index]["contacts"])
+    model = ErrorModel.from_config(cfg)
+    window = float(cfg["sweep"]["burn_window"])
+    run_cfg = cfg.with_overrides({"validate": {"burn_window": window}}, "sweep") if window > 0 else cfg
+    mesh_bytes = Path(plan["mesh"]).read_bytes() if ship_mesh else None
+    jobs = []
+    for i, rng in enumerate(run_rngs(seed, runs)):
+        sample = sample_errors(model, n, debris.size, rng)
+        case = apply_errors(plan, index, run_cfg, debris, sample)
+        jobs.append(SweepJob(i, case.plan, index, case.config, case.agents, sample.factors(),
+                             sample.to_json(), validator, mesh_bytes))
+    return jobs
+
+
+def prepare_hulls(debris, cfg) -> None:
+    """Decompose the debris once here, so parallel workers all hit the hull cache."""
+    from ..sim.hulls import decompose  # noqa: PLC0415
+
+    decompose(debris.mesh, cfg["sim"]["coacd_threshold"], cfg["sim"]["coacd_max_hulls"])
+
+
+def summarise(plan_path: str, index: int, runs: int, seed: int, cfg, backend: Backend,
+              results: list[dict], wall_s: float) -> SweepResult:
+    passed = sum(1 for r in results if r["passed"])
+    conf = float(cfg["sweep"]["confidence"])
+    failed = np.array([not r["passed"] for r in results], dtype=bool)
+    factors = {k: np.array([r["factors"][k] for r in results], dtype=float) for k in FACTOR_UNITS}
+    rows = factor_table(factors, failed, FACTOR_UNITS, int(cfg["sweep"]["bins"])) if results else ()
+    kinds: dict[str, int] = {}
+    for r in results:
+        for k in r["failure_kinds"]:
+            kinds[k] = kinds.get(k, 0) + 1
+    return SweepResult(
+        plan=plan_path, index=index, runs=len(results), seed=seed, model=ErrorModel.from_config(cfg),
+        burn_window=float(cfg["sweep"]["burn_window"]), backend=backend, results=tuple(results),
+        passed=passed, confidence=conf, interval=wilson_interval(passed, len(results), conf),
+        factors=rows, failure_kinds=dict(sorted(kinds.items(), key=lambda kv: -kv[1])), wall_s=wall_s,
+    )
+
+
+def run_sweep(
+    plan: dict,
+    index: int,
+    cfg,
+    runs: int | None = None,
+    seed: int | None = None,
+    workers: int = 1,
+    ray: str | None = None,
+    plan_path: str | None = None,
+    on_result: Callable[[int, dict], None] | None = None,
+    validator: Callable | None = None,
+) -> SweepResult:
+    """Run the sweep. cfg : sweep_config(plan, ...); runs, seed default to ``[sweep]``.
+
+    validator : a module-level function SweepJob -> report dict (default: MuJoCo validation).
+    """
+    runs = int(cfg["sweep"]["runs"] if runs is None else runs)
+    seed = int(cfg["sweep"]["seed"] if seed is None else seed)
+    if runs < 1:
+        raise UsageError(f"--runs must be >= 1 (got {runs})")
+    if seed < 0:
+        raise UsageError(f"--seed must be >= 0 (got {seed})")
+    t0 = time.perf_counter()
+    debris = load_plan_debris(plan, cfg)
+    if validator is None:
+        prepare_hulls(debris, cfg)
+    jobs = make_jobs(plan, index, cfg, debris, runs, seed, validator, ship_mesh=ray is not None)
+    results, backend = run_jobs(run_job, jobs, workers=workers, ray=ray, on_result=on_result)
+    return summarise(plan_path or str(plan.get("mesh", "")), index, runs, seed, cfg, backend, results,
+                     time.perf_counter() - t0)
+
+
+def strip_timing(obj: Any) -> Any:
+    """A copy without wall-clock fields (``wall_s``, ``seconds``): what must match run to run."""
+    if isinstance(obj, dict):
+        return {k: strip_timing(v) for k, v in obj.items() if k not in ("wall_s", "seconds", "backend")}
+    if isinstance(obj, (list, tuple)):
+        return [strip_timing(v) for v in obj]
+    return obj
+
+
+def format_sweep(res: SweepResult) -> str:
+    """Readable summary: success rate and interval, failure kinds, the failure-driver table."""
+    from .stats import format_factor_table
+
+    lo, hi = res.interval
+    lines = [
+        f"formation {res.index}: {res.passed}/{res.runs} runs held = {100 * res.success_rate:.1f}% "
+        f"({100 * res.confidence:.0f}% Wilson interval {100 * lo:.1f}-{100 * hi:.1f}%)",
+        f"  {res.backend.kind} x{res.backend.workers}, {res.wall_s:.1f} s, burn window {res.burn_window:g} s (extrapolated)"
+        if res.burn_window > 0 else f"  {res.backend.kind} x{res.backend.workers}, {res.wall_s:.1f} s, full burns",
+    ]
+    if res.failure_kinds:
+        lines.append("  failures by criterion: " + ", ".join(f"{k} {v}" for k, v in res.failure_kinds.items()))
+    lines.append("which error drives failures (AUC > 0.5: larger error fails more; 0.5: no effect):")
+    lines.append(format_factor_table(res.factors))
+    return "\n".join(lines)
+

@@ -1,0 +1,85 @@
+"""Sweep machinery with a stand-in validator (no MuJoCo): runner order, determinism, summary."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from graspdebris.config import load_config
+from graspdebris.errors import UsageError
+from graspdebris.robust.runner import run_jobs
+from graspdebris.robust.sweep import (
+    failure_kind,
+    format_sweep,
+    run_sweep,
+    strip_timing,
+    sweep_config,
+)
+
+
+def square(x):
+    return x * x
+
+
+def toy_validator(job):
+    """Holds unless the true friction is low: a known failure driver."""
+    mu = job.config["grasp"]["friction"]
+    ok = mu >= 0.45
+    return {"passed": ok, "failures": [] if ok else [f"burn1: max slip 0.02 m > 0.01 m (mu {mu:.3f})"]}
+
+
+@pytest.fixture()
+def cube_plan(cube_path):
+    cfg = load_config()
+    contacts = [{"position": p, "normal": p} for p in ([1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0])]
+    return {"version": 1, "mesh": str(cube_path), "mesh_sha256": "", "units": "m", "scale": 1.0,
+            "config": cfg.to_dict(), "formations": [{"contacts": contacts}]}
+
+
+def test_run_jobs_serial_and_pool_keep_order():
+    seen = []
+    a, b = run_jobs(square, range(7), workers=1, on_result=lambda i, r: seen.append(i))
+    assert a == [i * i for i in range(7)] and b.kind == "serial" and seen == list(range(7))
+    c, d = run_jobs(square, range(7), workers=2)
+    assert c == a and d.kind == "pool" and d.workers == 2
+    with pytest.raises(UsageError):
+        run_jobs(square, [1], workers=0)
+
+
+def test_sweep_is_deterministic_and_finds_the_driver(cube_plan):
+    cfg = sweep_config(cube_plan, overrides={"sweep": {"friction_spread": 0.2}})
+    a = run_sweep(cube_plan, 0, cfg, runs=60, seed=5, validator=toy_validator)
+    b = run_sweep(cube_plan, 0, cfg, runs=60, seed=5, validator=toy_validator, workers=2)
+    assert b.backend.kind == "pool"
+    assert strip_timing(a.to_json()) == strip_timing(b.to_json())
+    c = run_sweep(cube_plan, 0, cfg, runs=60, seed=6, validator=toy_validator)
+    assert [r["factors"] for r in c.results] != [r["factors"] for r in a.results]
+    # the first runs of a longer sweep are the same runs
+    d = run_sweep(cube_plan, 0, cfg, runs=10, seed=5, validator=toy_validator)
+    assert [r["factors"] for r in d.results] == [r["factors"] for r in a.results[:10]]
+
+    mu = np.array([r["factors"]["friction"] for r in a.results])
+    assert a.passed == int(np.sum(mu * 0.5 >= 0.45))
+    assert 0 < a.passed < 60
+    lo, hi = a.interval
+    assert lo < a.success_rate < hi
+    assert a.factors[0].name == "friction" and a.factors[0].auc == 0.0  # perfect separation
+    assert a.failure_kinds == {"slip": 60 - a.passed}
+    j = a.to_json()
+    assert j["success"]["method"] == "wilson" and len(j["results"]) == 60
+    assert "friction" in format_sweep(a)
+
+
+def test_sweep_bad_values(cube_plan):
+    cfg = sweep_config(cube_plan)
+    with pytest.raises(UsageError):
+        run_sweep(cube_plan, 3, cfg, runs=2, validator=toy_validator)
+    with pytest.raises(UsageError):
+        run_sweep(cube_plan, 0, cfg, runs=0, validator=toy_validator)
+
+
+def test_failure_kinds():
+    assert failure_kind("burn1: contact 2 lost at t=3.1 s") == "contact_lost"
+    assert failure_kind("burn2: debris rotation 3.2 deg > 2 deg") == "rotation"
+    assert failure_kind("disturbance +x: slip 0.03 m") == "disturbance"
+    assert failure_kind("something new") == "other"
