@@ -105,6 +105,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Callable | None]]] = {
         "agents_range": ("list", _range_pair),
         "target_quality": ("float", _ge(0.0)),
         "restarts": ("int", _in_range(1, 1000)),
+        "coarse_steps": ("int", _in_range(0, 10000000)),
         "keep_out": ("list", None),
         "weights": ("table", None),
     },
