@@ -1,0 +1,139 @@
+"""Ray and clearance tests against a mesh, valid for triangle soups.
+
+Everything here uses unsigned closest-point distances and ray casts (trimesh's rtree-based
+intersector), never inside/outside tests, so open or self-intersecting meshes work too.
+All arrays are in the mesh's axes (metres).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def surface_distance(mesh: trimesh.Trimesh, points) -> tuple[np.ndarray, np.ndarray]:
+    """Unsigned distance from points (n, 3) to the surface -> (distance (n,), triangle (n,))."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(pts) == 0:
+        return np.zeros(0), np.zeros(0, dtype=int)
+    _, dist, tri = trimesh.proximity.closest_point(mesh, pts)
+    return np.asarray(dist, dtype=float), np.asarray(tri, dtype=int)
+
+
+def ray_first_hit(mesh: trimesh.Trimesh, origins, directions) -> np.ndarray:
+    """Distance along each ray to its first surface hit, inf when it hits nothing.
+
+    origins, directions : (n, 3) -> (n,) float.
+    """
+    o = np.asarray(origins, dtype=float).reshape(-1, 3)
+    d = _unit(np.asarray(directions, dtype=float).reshape(-1, 3))
+    out = np.full(len(o), np.inf)
+    if len(o) == 0:
+        return out
+    loc, idx_ray, _ = mesh.ray.intersects_location(o, d, multiple_hits=True)
+    if len(idx_ray):
+        t = np.einsum("ij,ij->i", loc - o[idx_ray], d[idx_ray])
+        np.minimum.at(out, idx_ray, np.where(t >= 0.0, t, np.inf))
+    return out
+
+
+def capped_distance(mesh: trimesh.Trimesh, points, cap: float) -> np.ndarray:
+    """Unsigned distance from points (n, 3) to the surface, exact below ``cap``, else ``cap``.
+
+    Only triangles whose bounding boxes meet the cube of half-size ``cap`` around a point are
+    tested (rtree), so points far from the surface cost almost nothing -> (n,) float.
+    """
+    from trimesh.triangles import closest_point as tri_closest
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    out = np.full(len(pts), float(cap))
+    if len(pts) == 0:
+        return out
+    tree = mesh.triangles_tree
+    ids, counts = tree.intersection_v(pts - cap, pts + cap)
+    ids = np.asarray(ids, dtype=np.int64)
+    counts = np.asarray(counts, dtype=np.int64)
+    if len(ids) == 0:
+        return out
+    owner = np.repeat(np.arange(len(pts)), counts)
+    tris = np.asarray(mesh.triangles, dtype=float)
+    for s in range(0, len(ids), 200000):  # bounded memory
+        o, t = owner[s : s + 200000], ids[s : s + 200000]
+        q = tri_closest(tris[t], pts[o])
+        d = np.linalg.norm(q - pts[o], axis=1)
+        np.minimum.at(out, o, d)
+    return out
+
+
+def sphere_clearance(mesh: trimesh.Trimesh, centers, radius: float) -> np.ndarray:
+    """Distance from each sphere (centre (n, 3), common radius) to the surface minus the
+    radius -> (n,): negative when the sphere cuts the surface, 0 when it is clear (capped)."""
+    return capped_distance(mesh, centers, float(radius)) - float(radius)
+
+
+def corridor_clearance(mesh: trimesh.Trimesh, points, normals, radius: float, length: float) -> np.ndarray:
+    """Clearance of a sphere of ``radius`` swept along the outward normal.
+
+    The sphere starts touching the surface at each point (centre p + r n) and moves out to
+    centre p + (r + length) n, sampled at steps of at most r / 2; a ray along n from just
+    off the surface catches anything thinner than the step. points, normals : (n, 3) ->
+    (n,) minimum clearance over the sweep (negative or -inf: blocked). The starting sphere
+    is excluded (that is :func:`sphere_clearance`).
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    n = _unit(np.asarray(normals, dtype=float).reshape(-1, 3))
+    if len(p) == 0 or length <= 0.0:
+        return np.full(len(p), np.inf)
+    steps = max(1, int(np.ceil(length / (0.5 * radius))))
+    s = radius + length * np.arange(1, steps + 1) / steps  # (steps,)
+    centers = p[:, None, :] + s[None, :, None] * n[:, None, :]
+    clear = sphere_clearance(mesh, centers.reshape(-1, 3), radius).reshape(len(p), steps).min(axis=1)
+    eps = 1e-6 * max(float(np.linalg.norm(mesh.extents)), 1e-9)
+    hit = ray_first_hit(mesh, p + eps * n, n)
+    blocked = hit < radius + length
+    return np.where(blocked, -np.inf, clear)
+
+
+def tangent_ring(points, normals, radius: float, per_ring: int = 8, fractions=(0.5, 1.0)) -> np.ndarray:
+    """Points on circles of ``fraction * radius`` in each contact's tangent plane.
+
+    points, normals : (n, 3) -> (n, len(fractions) * per_ring, 3).
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    n = _unit(np.asarray(normals, dtype=float).reshape(-1, 3))
+    ref = np.where((np.abs(n[:, 0]) >= 0.9)[:, None], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0])
+    u = _unit(np.cross(n, ref))
+    v = np.cross(n, u)
+    t = 2.0 * np.pi * np.arange(per_ring) / per_ring
+    rings = []
+    for f in fractions:
+        r = f * radius
+        rings.append(r * (np.cos(t)[None, :, None] * u[:, None, :] + np.sin(t)[None, :, None] * v[:, None, :]))
+    return p[:, None, :] + np.concatenate(rings, axis=1)
+
+
+def pad_support(mesh: trimesh.Trimesh, points, normals, pad_radius: float, per_ring: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """How flat the surface is under a pad of ``pad_radius`` at each contact.
+
+    Ring points in the tangent plane (half and full pad radius) are projected onto the
+    surface. Returns (max_angle_deg (n,), max_gap (n,)): the largest angle between the
+    contact normal and the normal of a face under the pad, and the largest distance from a
+    ring point to the surface (large where the pad overhangs an edge or the surface curves
+    away).
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    n = _unit(np.asarray(normals, dtype=float).reshape(-1, 3))
+    if len(p) == 0:
+        return np.zeros(0), np.zeros(0)
+    ring = tangent_ring(p, n, pad_radius, per_ring)
+    k = ring.shape[1]
+    dist, tri = surface_distance(mesh, ring.reshape(-1, 3))
+    fn = np.asarray(mesh.face_normals, dtype=float)[tri].reshape(len(p), k, 3)
+    cosang = np.clip(np.einsum("nkd,nd->nk", fn, n), -1.0, 1.0)
+    ang = np.degrees(np.arccos(cosang)).max(axis=1)
+    return ang, dist.reshape(len(p), k).max(axis=1)

@@ -1,0 +1,312 @@
+"""Coarse-to-fine formation search over a candidate set.
+
+1. Coarse: simulated annealing with restarts on the batched surrogate (objectives.Surrogate),
+   moves that shift one agent to a neighbouring candidate (or, now and then, anywhere),
+   then a steepest-ascent polish; every visited formation goes into a pool.
+2. Fine: the best distinct formations of the pool are scored with the exact objective; an
+   exact local search (first improvement, moves tried in surrogate order) climbs from the
+   best of them in turn, then iterated kicks (re-place one or two agents at random) climb
+   again while budget remains.
+3. The best ``top`` distinct formations by (force closure, exact value) are returned.
+
+Budgets: ``max_evaluations`` exact evaluations (deterministic) and ``time_limit`` seconds.
+Formations are (n,) int arrays of feasible-candidate indices; keys are sorted tuples.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..errors import PlanningError
+
+_NEIGHBOUR_JUMP = 0.2  # SA: probability of a move to any candidate instead of a neighbour
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    agents: int
+    top: int = 3
+    restarts: int = 4
+    coarse_steps: int = 3000
+    max_evaluations: int = 4000
+    time_limit: float = 120.0
+    distinct_radius: float = 0.0  # formations closer than this (Hausdorff, m) are the same
+
+
+@dataclass(frozen=True)
+class Evaluated:
+    idx: tuple[int, ...]
+    closure: bool
+    value: float
+
+    @property
+    def key(self) -> tuple[bool, float]:
+        return (self.closure, self.value)
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    best: tuple[Evaluated, ...]  # distinct, best first
+    evaluations: int  # exact
+    surrogate_evaluations: int
+    seconds: float
+    stopped: str  # "converged", "max_evaluations" or "time_limit"
+    candidates: object = None  # the final CandidateSet (the indices in ``best`` refer to it)
+    exact_trace: tuple[float, ...] = field(default=())  # best closure value after each exact evaluation
+
+
+def random_formation(compatible: np.ndarray, n: int, rng: np.random.Generator, tries: int = 20) -> np.ndarray | None:
+    """n mutually compatible candidate indices drawn at random (greedy), or None."""
+    f = len(compatible)
+    for _ in range(tries):
+        order = rng.permutation(f)
+        chosen: list[int] = []
+        ok = np.ones(f, dtype=bool)
+        for c in order:
+            if ok[c]:
+                chosen.append(int(c))
+                ok &= compatible[c]
+                if len(chosen) == n:
+                    return np.array(chosen, dtype=int)
+    return None
+
+
+def _key(idx) -> tuple[int, ...]:
+    return tuple(sorted(int(i) for i in idx))
+
+
+def hausdorff(a: np.ndarray, b: np.ndarray) -> float:
+    """Hausdorff distance between two contact sets (n, 3), (m, 3)."""
+    D = np.linalg.norm(a[:, None] - b[None], axis=2)
+    return float(max(D.min(axis=1).max(), D.min(axis=0).max()))
+
+
+def select_distinct(keys, pos: np.ndarray, k: int, radius: float) -> list:
+    """Greedy: walk ``keys`` (best first), keep one unless within ``radius`` of a kept one."""
+    kept: list = []
+    for key in keys:
+        p = pos[list(key)]
+        if all(hausdorff(p, pos[list(o)]) > radius for o in kept):
+            kept.append(key)
+            if len(kept) >= k:
+                break
+    return kept
+
+
+def neighbour_moves(idx: np.ndarray, neighbours: np.ndarray, compatible: np.ndarray) -> np.ndarray:
+    """All formations one neighbour move from ``idx`` that keep the spacing -> (M, n)."""
+    n = len(idx)
+    out = []
+    for i in range(n):
+        others = np.delete(idx, i)
+        for c in neighbours[idx[i]]:
+            if c in idx or not np.all(compatible[c, others]):
+                continue
+            new = idx.copy()
+            new[i] = c
+            out.append(new)
+    return np.array(out, dtype=int).reshape(-1, n)
+
+
+class _Clock:
+    def __init__(self, limit: float):
+        self.t0 = time.perf_counter()
+        self.limit = limit
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def left(self, fraction: float = 1.0) -> bool:
+        return self.elapsed() < fraction * self.limit
+
+
+def _anneal(cands, surrogate, n, steps, rng, pool, clock, fraction) -> None:
+    """One SA run from the best of 64 random formations; visited states go into ``pool``."""
+    comp, nb, f = cands.compatible, cands.neighbours, cands.n_feasible
+    starts = [s for s in (random_formation(comp, n, rng) for _ in range(64)) if s is not None]
+    if not starts:
+        return
+    starts = np.array(starts)
+    vals = surrogate.values(starts)
+    for s, v in zip(starts, vals):
+        pool.setdefault(_key(s), float(v))
+    cur = starts[int(np.argmax(vals))].copy()
+    cur_v = float(vals.max())
+    spread = float(np.std(vals)) or abs(cur_v) or 1.0
+    t_hi, t_lo = 0.3 * spread, 0.003 * spread
+    K = nb.shape[1]
+    for step in range(steps):
+        if step % 200 == 0 and not clock.left(fraction):
+            break
+        temp = t_hi * (t_lo / t_hi) ** (step / max(steps - 1, 1))
+        i = int(rng.integers(n))
+        if K and rng.random() >= _NEIGHBOUR_JUMP:
+            c = int(nb[cur[i], rng.integers(K)])
+        else:
+            c = int(rng.integers(f))
+        if c in cur or not np.all(comp[c, np.delete(cur, i)]):
+            continue
+        new = cur.copy()
+        new[i] = c
+        v = float(surrogate.values(new[None])[0])
+        pool.setdefault(_key(new), v)
+        if v >= cur_v or rng.random() < math.exp((v - cur_v) / temp):
+            cur, cur_v = new, v
+    # steepest-ascent polish
+    for _ in range(100):
+        moves = neighbour_moves(cur, nb, comp)
+        if len(moves) == 0:
+            break
+        mv = surrogate.values(moves)
+        for m, v in zip(moves, mv):
+            pool.setdefault(_key(m), float(v))
+        j = int(np.argmax(mv))
+        if mv[j] <= cur_v:
+            break
+        cur, cur_v = moves[j], float(mv[j])
+
+
+def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Generator,
+           progress: Callable[[str, int, int], None] | None = None,
+           refine: Callable | None = None, levels: int = 2) -> SearchResult:
+    """Run the coarse-to-fine search (module docstring).
+
+    make_objectives(cands) -> (surrogate, exact) for a candidate set; refine(cands, formations,
+    level) -> a larger CandidateSet (the old candidates first, same indices) with samples
+    around the given formations' contacts, or None. Raises PlanningError when no formation of
+    ``settings.agents`` mutually spaced feasible candidates exists.
+    """
+    n = settings.agents
+    clock = _Clock(settings.time_limit)
+    if random_formation(cands.compatible, n, rng, tries=50) is None:
+        raise PlanningError(
+            f"cannot place {n} agents: only {cands.n_feasible} feasible candidates and no {n} of them are "
+            f"min_spacing apart with non-overlapping bodies (lower [agents] min_spacing or --agents)"
+        )
+    report = progress or (lambda stage, done, total: None)
+    surrogate, exact = make_objectives(cands)
+    pool: dict[tuple[int, ...], float] = {}
+    for r in range(settings.restarts):
+        _anneal(cands, surrogate, n, settings.coarse_steps, rng, pool, clock, 0.4)
+        report("coarse", r + 1, settings.restarts)
+        if not clock.left(0.4):
+            break
+    st = _ExactStage(cands, surrogate, exact, settings, clock, report)
+    # seeds: distinct best of the pool by surrogate
+    ranked = sorted(pool, key=lambda k: (-pool[k], k))
+    n_seeds = max(4 * settings.top, 2 * settings.restarts, 8)
+    n_seeds = min(n_seeds, max(1, settings.max_evaluations // 4))
+    for s in select_distinct(ranked, cands.pos, n_seeds, settings.distinct_radius):
+        if st.evaluate(s) is None:
+            break
+    alive = st.climb_from_best(settings.restarts)
+    # iterated local search: kick the best (one or two agents re-placed) and climb again
+    kicks = 0
+    while alive and kicks < 4 * settings.restarts:
+        kicks += 1
+        base = np.array(st.ranked()[0].idx)
+        new = base.copy()
+        for i in rng.choice(n, size=min(n, 1 + kicks % 2), replace=False):
+            others = np.delete(new, i)
+            ok = np.all(st.cands.compatible[:, others], axis=1)
+            ok[new] = False
+            choices = np.where(ok)[0]
+            if len(choices):
+                new[i] = int(rng.choice(choices))
+        e = st.evaluate(new)
+        alive = e is not None and st.climb(e) is not None
+    # fine: densify the candidates around the best formations and climb again
+    for level in range(1, levels + 1):
+        if not alive or refine is None or not st.cache:
+            break
+        tops = st.distinct_best(max(settings.top, settings.restarts))
+        bigger = refine(st.cands, tops, level)
+        if bigger is None:
+            break
+        sur2, ex2 = make_objectives(bigger)
+        ex2.count = st.exact.count
+        sur2.count = st.surrogate.count
+        st.cands, st.surrogate, st.exact = bigger, sur2, ex2
+        alive = st.climb_from_best(len(tops))
+    if not st.cache:
+        raise PlanningError("the search ran out of time or evaluations before scoring any formation "
+                            "(raise --time-limit or --max-evaluations)")
+    keep = st.distinct_best(settings.top)
+    return SearchResult(
+        best=tuple(st.cache[k] for k in keep),
+        evaluations=int(st.exact.count),
+        surrogate_evaluations=int(st.surrogate.count),
+        seconds=clock.elapsed(),
+        stopped=st.stopped,
+        candidates=st.cands,
+        exact_trace=tuple(st.trace),
+    )
+
+
+class _ExactStage:
+    """Exact evaluations (memoised, budgeted) and the exact first-improvement local search."""
+
+    def __init__(self, cands, surrogate, exact, settings: SearchSettings, clock: _Clock, report):
+        self.cands, self.surrogate, self.exact = cands, surrogate, exact
+        self.settings, self.clock, self.report = settings, clock, report
+        self.cache: dict[tuple[int, ...], Evaluated] = {}
+        self.trace: list[float] = []
+        self.best_closure = 0.0
+        self.stopped = "converged"
+
+    def evaluate(self, idx) -> Evaluated | None:
+        """Exact (closure, value) of a formation; None once a budget has run out."""
+        key = _key(idx)
+        if key in self.cache:
+            return self.cache[key]
+        if self.exact.count >= self.settings.max_evaluations:
+            self.stopped = "max_evaluations"
+            return None
+        if not self.clock.left():
+            self.stopped = "time_limit"
+            return None
+        closure, value = self.exact.evaluate(np.array(key))
+        e = Evaluated(key, closure, value)
+        self.cache[key] = e
+        if closure:
+            self.best_closure = max(self.best_closure, value)
+        self.trace.append(self.best_closure)
+        self.report("exact", self.exact.count, self.settings.max_evaluations)
+        return e
+
+    def ranked(self) -> list[Evaluated]:
+        return sorted(self.cache.values(), key=lambda e: (not e.closure, -e.value, e.idx))
+
+    def distinct_best(self, k: int) -> list[tuple[int, ...]]:
+        return select_distinct([e.idx for e in self.ranked()], self.cands.pos, k, self.settings.distinct_radius)
+
+    def climb(self, start: Evaluated) -> Evaluated | None:
+        """First improvement over the neighbour moves in surrogate order; None when a budget ran out."""
+        cur = start
+        while True:
+            moves = neighbour_moves(np.array(cur.idx), self.cands.neighbours, self.cands.compatible)
+            if len(moves) == 0:
+                return cur
+            order = np.argsort(-self.surrogate.values(moves), kind="stable")
+            improved = False
+            for j in order:
+                e = self.evaluate(moves[j])
+                if e is None:
+                    return None
+                if e.key > cur.key:
+                    cur, improved = e, True
+                    break
+            if not improved:
+                return cur
+
+    def climb_from_best(self, k: int) -> bool:
+        """Climb from each of the k distinct best; False when a budget ran out."""
+        for s in self.distinct_best(k):
+            if self.climb(self.cache[s]) is None:
+                return False
+        return True
