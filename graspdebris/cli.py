@@ -170,6 +170,135 @@ def score(
 # --- commands added by the planner, validation and scenario modules follow ---------------
 
 
+def _parse_agents(agents: str) -> int | None:
+    """``--agents N`` (2..12) or ``auto`` (None). UsageError otherwise."""
+    if agents.strip().lower() == "auto":
+        return None
+    try:
+        n = int(agents)
+    except ValueError:
+        raise UsageError(f"--agents {agents!r}: must be an integer 2..12 or 'auto'") from None
+    if not 2 <= n <= 12:
+        raise UsageError(f"--agents {n}: must be between 2 and 12 (or 'auto')")
+    return n
+
+
+def plan_summary(plan: dict, output: Path) -> str:
+    """Readable summary of a plan dict."""
+    s = plan["search"]
+    lines = [
+        f"{plan['mesh']}: {s['agents']} agents, objective {plan['objective']}, seed {plan['seed']}",
+        f"  candidates {s['candidates']} ({s['feasible_candidates']} feasible"
+        + (", rejected: " + ", ".join(f"{k} {v}" for k, v in s["rejected"].items()) if s["rejected"] else "")
+        + f"), {s['evaluations']} exact evaluations, {s['seconds']:.1f} s ({s['stopped']})",
+    ]
+    for i, f in enumerate(plan["formations"]):
+        m, b = f["metrics"], f["burn_forces"]
+        lines.append(
+            f"  #{i}: objective {_fmt(s['objective_values'][i])}  closure {_fmt(m['force_closure'])}  "
+            f"eps L1 {_fmt(m['epsilon']['l1'])}  eps Linf {_fmt(m['epsilon']['linf'])}  "
+            f"task Linf {_fmt(m['task_quality']['linf'])}  max accel {_fmt(b['max_acceleration'])} m/s^2"
+            f"{'' if b['fits_max_thrust'] else ' (exceeds max thrust)'}"
+        )
+    lines.append(f"  written to {output}")
+    return "\n".join(lines)
+
+
+@app.command()
+@_handle
+def plan(
+    mesh: Optional[Path] = typer.Argument(None, help="Debris mesh (omit with --scenario)."),
+    agents: str = typer.Option(None, "--agents", help="Number of agents 2..12, or 'auto' ([planner] agents_range)."),
+    objective: Optional[str] = typer.Option(
+        None, "--objective", help="epsilon_l1, epsilon_linf, task, disturbance, acceleration or weighted."
+    ),
+    config: Optional[Path] = typer.Option(None, "--config", help="TOML config overriding the defaults."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed ([planner] seed)."),
+    top: Optional[int] = typer.Option(None, "--top", help="Distinct formations kept ([planner] top)."),
+    output: Path = typer.Option(Path("plan.json"), "--output", "-o", help="Plan file to write."),
+    json_out: bool = typer.Option(False, "--json", help="Print the plan as JSON on stdout."),
+    units: Optional[Units] = typer.Option(None, "--units", help="Units of the mesh file (default m)."),
+    scale: Optional[float] = typer.Option(None, "--scale", help="Extra scale factor for the mesh."),
+    time_limit: Optional[float] = typer.Option(None, "--time-limit", help="Search time bound, s."),
+    max_evaluations: Optional[int] = typer.Option(
+        None, "--max-evaluations", help="Exact metric evaluations bound (deterministic)."
+    ),
+    record: Optional[Path] = typer.Option(None, "--record", help="Write a Rerun recording (.rrd)."),
+    allow_open: bool = typer.Option(False, "--allow-open", help="Write the best formation even without force closure."),
+    scenario: Optional[str] = typer.Option(None, "--scenario", help="Bundled scenario (mesh, config, units)."),
+):
+    """Plan the best formations of N free-flying agents on a debris mesh; write plan.json."""
+    from .geometry import load_debris
+    from .io import write_json
+    from .planner.objectives import check_objective
+    from .planner.plan import plan_formations
+
+    n_agents = _parse_agents(agents) if agents is not None else 0
+    if objective is not None:
+        check_objective(objective)
+    if top is not None and not 1 <= top <= 100:
+        raise UsageError(f"--top {top}: must be between 1 and 100")
+    if max_evaluations is not None and max_evaluations < 1:
+        raise UsageError(f"--max-evaluations {max_evaluations}: must be >= 1")
+    if time_limit is not None and not time_limit > 0:
+        raise UsageError(f"--time-limit {time_limit}: must be > 0")
+    base = None
+    units_v, scale_v = "m", 1.0
+    if scenario is not None:
+        import tomllib
+
+        from .scenarios import get_scenario
+
+        sc = get_scenario(scenario)
+        with open(sc.config, "rb") as fh:
+            base = tomllib.load(fh)
+        units_v, scale_v = sc.units, sc.scale
+        if mesh is None:
+            mesh = sc.mesh
+    if mesh is None:
+        raise UsageError("give a MESH or --scenario NAME")
+    units_v = units.value if units is not None else units_v
+    scale_v = scale if scale is not None else scale_v
+    pl = {k: v for k, v in (("objective", objective), ("seed", seed), ("top", top), ("time_limit", time_limit),
+                            ("max_evaluations", max_evaluations)) if v is not None}
+    ov = {"planner": pl} if pl else {}
+    if n_agents:
+        ov["agents"] = {"count": n_agents}
+    cfg = _config(config, ov, base=base)
+    debris = load_debris(mesh, cfg, units_v, scale_v)
+    _warn(debris.warnings)
+    if json_out:
+        result = plan_formations(debris, cfg, auto_agents=n_agents is None, allow_open=allow_open)
+    else:
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                      console=Console(stderr=True), transient=True) as bar:
+            tasks: dict = {}
+
+            def progress(stage: str, done: int, total: int) -> None:
+                if stage not in tasks:
+                    label = "coarse search" if stage == "coarse" else "exact evaluations"
+                    tasks[stage] = bar.add_task(label, total=total)
+                bar.update(tasks[stage], completed=done, total=total)
+
+            result = plan_formations(debris, cfg, auto_agents=n_agents is None, allow_open=allow_open,
+                                     progress=progress)
+    data = result.plan.to_json()
+    write_json(output, data)
+    if record is not None:
+        from .viz import record_plan
+
+        record_plan(record, debris, result, cfg)
+    if json_out:
+        from .io import dumps
+
+        typer.echo(dumps(data))
+    else:
+        typer.echo(plan_summary(data, output))
+
+
 def main() -> None:
     app()
 
