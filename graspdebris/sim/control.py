@@ -1,0 +1,159 @@
+"""Formation controller, vectorised over agents (numpy), run at ``[validate] control_rate``.
+
+Per agent i (world frame unless named ``*_b``, debris body frame):
+* attitude: torque ``I_a (kp e_i - kd (w_i - w_d))`` tracking ``R_d Q_i`` (Q_i: the agent's
+  attitude in the debris frame), so round pads cannot roll;
+* approach: a PD on the pad centre along a smooth path from the standoff to the contact;
+* holding: thrust ``T_i = f_i + m_a a_cmd + m_a (kp e_t - kd v_t)``: the allocated contact
+  force, the agent's own share of the stack acceleration, and a tangential PD on its hold
+  point (where it touched down, debris frame); saturated at ``[agents] max_thrust``.
+The contact forces come from :class:`Allocator`: the debris wrench (mass x commanded
+acceleration, and a PD torque on the debris attitude) shared by the minimal-internal-force
+LP of ``graspdebris.grasp.forces.allocate_forces``, re-solved only when the wrench moves
+away from the last solution; in between, a precomputed linear map (the pseudo-inverse of
+the grasp map) carries the small corrections.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..grasp.forces import allocate_forces
+
+
+def _vee_err(Rt: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Rotation error vectors (n, 3) taking R to Rt (world), sin(angle) x axis."""
+    E = np.einsum("nij,nkj->nik", Rt, R)
+    return 0.5 * np.stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]], axis=1)
+
+
+class Allocator:
+    """Contact forces (n, 3), body frame, for a desired debris wrench (force, torque), body frame.
+
+    positions : (n, 3) contact points relative to the centre of mass; normals : (n, 3) outward.
+    """
+
+    def __init__(self, positions, normals, mu, edges, margin, agent_mass, max_thrust, scale):
+        self.p = np.asarray(positions, float)
+        self.nrm = np.asarray(normals, float) / np.linalg.norm(normals, axis=1, keepdims=True)
+        self.d = -self.nrm
+        self.mu, self.edges, self.margin = float(mu), int(edges), float(margin)
+        self.agent_mass, self.max_thrust = float(agent_mass), float(max_thrust)
+        self.scale = float(scale)  # N: the burn force; sets the reuse distances below
+        self.reuse = 0.5  # the linear map is used up to this x scale away from the last LP (if admissible)
+        self.min_interval = 5  # calls between two LP solves (in between: the projected linear map)
+        self._since = 10**9
+        n = len(self.p)
+        G = np.zeros((6, 3 * n))
+        for i, pi in enumerate(self.p):
+            G[:3, 3 * i : 3 * i + 3] = np.eye(3)
+            G[3:, 3 * i : 3 * i + 3] = np.array([[0, -pi[2], pi[1]], [pi[2], 0, -pi[0]], [-pi[1], pi[0], 0]])
+        self.G = G
+        self.P = np.linalg.pinv(G)
+        self.lever = max(float(np.max(np.linalg.norm(self.p, axis=1))), 1e-6)
+        self._last: tuple | None = None  # (w, f_min, f, w normalised)
+        self._bad: tuple | None = None  # (w normalised, f_min) of the last infeasible LP
+        self.solves = 0
+        self.infeasible = 0
+
+    def _in_cones(self, f: np.ndarray, f_min: float) -> bool:
+        fn = np.einsum("nd,nd->n", f, self.d)
+        ft = np.linalg.norm(f - fn[:, None] * self.d, axis=1)
+        return bool(np.all(fn >= 0.5 * f_min - 1e-9) and np.all(ft <= self.margin * self.mu * fn + 1e-9))
+
+    def _fits(self, f: np.ndarray, agent_accel) -> bool:
+        af = 0.0 if agent_accel is None else self.agent_mass * np.asarray(agent_accel, float)
+        return bool(np.all(np.linalg.norm(f + af, axis=1) <= self.max_thrust))
+
+    def project(self, f: np.ndarray, f_min: float) -> np.ndarray:
+        """Each force moved into its (margin) cone with normal >= f_min: what an agent can push."""
+        fn = np.maximum(np.einsum("nd,nd->n", f, self.d), f_min)
+        t = f - np.einsum("nd,nd->n", f, self.d)[:, None] * self.d
+        tn = np.linalg.norm(t, axis=1)
+        s = np.minimum(1.0, self.margin * self.mu * fn / np.maximum(tn, 1e-300))
+        return fn[:, None] * self.d + t * s[:, None]
+
+    def __call__(self, force, torque, f_min: float, agent_accel=None) -> tuple[np.ndarray, bool]:
+        """-> (forces (n, 3) body frame, feasible). Infeasible: the linear map's forces projected
+        into the cones."""
+        w = np.concatenate([force, torque])
+        wn = np.concatenate([force, np.asarray(torque) / self.lever])
+        tol = 0.05 * self.scale
+        if self._bad is not None and self._bad[1] == f_min and np.linalg.norm(wn - self._bad[0]) <= tol:
+            self.infeasible += 1
+            return self.project(self._fallback(w), f_min), False
+        if self._last is not None and self._last[1] == f_min:
+            w0, _, f0, wn0 = self._last
+            if np.linalg.norm(wn - wn0) <= self.reuse * self.scale:
+                f = f0 + (self.P @ (w - w0)).reshape(-1, 3)
+                if self._in_cones(f, f_min) and self._fits(f, agent_accel):
+                    return f, True
+        self._since += 1
+        if self._last is not None and self._since < self.min_interval:
+            return self.project(self._fallback(w), f_min), True
+        self._since = 0
+        af = None if agent_accel is None else self.agent_mass * np.asarray(agent_accel, float)
+        f = allocate_forces(self.p, self.nrm, self.mu, self.edges, force, torque, self.margin, f_min,
+                            af, self.max_thrust)
+        self.solves += 1
+        if f is None:
+            self.infeasible += 1
+            self._bad = (wn, f_min)
+            return self.project(self._fallback(w), f_min), False
+        self._last = (w, f_min, f, wn)
+        self._bad = None
+        return f, True
+
+    def _fallback(self, w: np.ndarray) -> np.ndarray:
+        if self._last is not None:
+            w0, _, f0, _ = self._last
+            return f0 + (self.P @ (w - w0)).reshape(-1, 3)
+        return (self.P @ w).reshape(-1, 3)
+
+
+class Gains:
+    """Controller gains from natural frequencies (rad/s), critically damped-ish (zeta 0.9)."""
+
+    def __init__(self, w_att=3.0, w_hold=1.0, w_app=1.0, w_deb_att=0.8, w_deb_pos=1.5, zeta=0.9):
+        self.kp_att, self.kd_att = w_att**2, 2 * zeta * w_att
+        self.kp_hold, self.kd_hold = w_hold**2, 2 * zeta * w_hold
+        self.kp_app, self.kd_app = w_app**2, 2 * zeta * w_app
+        self.kp_datt, self.kd_datt = w_deb_att**2, 2 * zeta * w_deb_att
+        self.kp_dpos, self.kd_dpos = w_deb_pos**2, 2 * zeta * w_deb_pos
+
+
+def debris_torque_cmd(R_d, w_d, R_ref, inertia_b, g: Gains) -> np.ndarray:
+    """PD torque (body frame) on the debris attitude towards R_ref; w_d in world."""
+    e = _vee_err(R_ref[None], R_d[None])[0]  # world
+    tau_w = -g.kd_datt * w_d + g.kp_datt * e
+    return inertia_b @ (R_d.T @ tau_w)
+
+
+def agent_torques(R_a, w_a, R_d, w_d, Q, inertia_a: float, g: Gains) -> np.ndarray:
+    """(n, 3) world torques tracking the attitude R_d Q_i."""
+    Rt = np.einsum("ij,njk->nik", R_d, Q)
+    e = _vee_err(Rt, R_a)
+    return inertia_a * (g.kp_att * e - g.kd_att * (w_a - w_d[None]))
+
+
+def hold_force(pad_b, vrel_w, hold_b, nrm_b, R_d, m_a, g: Gains) -> np.ndarray:
+    """(n, 3) world tangential PD force on each agent towards its hold point."""
+    e_w = (hold_b - pad_b) @ R_d.T
+    n_w = nrm_b @ R_d.T
+    e_t = e_w - np.einsum("nd,nd->n", e_w, n_w)[:, None] * n_w
+    v_t = vrel_w - np.einsum("nd,nd->n", vrel_w, n_w)[:, None] * n_w
+    return m_a * (g.kp_hold * e_t - g.kd_hold * v_t)
+
+
+def saturate(T: np.ndarray, tmax: float) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) thrusts scaled into |T| <= tmax; returns (thrusts, clipped (n,) bool)."""
+    norm = np.linalg.norm(T, axis=1)
+    clipped = norm > tmax * (1 + 1e-9)
+    s = np.where(clipped, tmax / np.maximum(norm, 1e-300), 1.0)
+    return T * s[:, None], clipped
+
+
+def smooth_path(t: float, T: float) -> tuple[float, float]:
+    """Smoothstep s in [0, 1] and ds/dt for t in [0, T]."""
+    x = min(max(t / T, 0.0), 1.0)
+    return 3 * x * x - 2 * x**3, (6 * x - 6 * x * x) / T if 0 < x < 1 else 0.0

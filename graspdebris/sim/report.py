@@ -1,0 +1,77 @@
+"""The validation report: frozen, picklable dataclasses and their report.json form."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+REPORT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class BurnResult:
+    name: str
+    delta_v_target: float  # m/s
+    delta_v_achieved: float  # m/s (extrapolated to the full burn when ``extrapolated``)
+    delta_v_simulated: float  # m/s over the simulated part
+    duration_s: float  # full burn length
+    simulated_s: float
+    extrapolated: bool
+    acceleration: float  # m/s^2 commanded
+    max_slip_m: float  # max over contacts (extrapolated when windowed)
+    final_slip_m: tuple  # per contact, end of the (extrapolated) burn
+    slip_per_contact_m: tuple  # per contact, max
+    max_rotation_deg: float
+    peak_rate_deg_s: float
+    contacts_lost: int
+    lost_events: tuple  # ((time, agent), ...)
+    saturation: float  # max over agents of the fraction of control steps with clipped thrust
+    propellant_kg: tuple  # per agent
+    max_penetration_m: float
+    allocation_infeasible: int  # control steps where the LP found no admissible contact forces
+
+
+@dataclass(frozen=True)
+class CoastResult:
+    total_s: float
+    simulated_s: float
+    analytic_s: float
+    preload_n: float
+    max_slip_m: float
+    max_rotation_deg: float
+    propellant_kg: tuple  # per agent, whole coast (simulated rate x total)
+    note: str
+
+
+@dataclass(frozen=True)
+class DisturbanceResult:
+    kind: str  # "force" or "torque"
+    direction: tuple  # unit vector, world (= debris body axes at the squeeze)
+    magnitude: float  # N or N m
+    held: bool
+    max_slip_m: float
+    max_rotation_deg: float  # debris relative to the formation (pad centres)
+    contacts_lost: int
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    plan: str
+    formation_index: int
+    passed: bool
+    completed: bool  # False: the run stopped early (unstable, no touch-down)
+    failures: tuple
+    burns: tuple
+    coast: CoastResult | None
+    disturbance_tests: tuple
+    propellant_kg: tuple
+    contacts: tuple  # per contact: {"planned": [..], "touched": [..], "offset_m": x, "hull_offset_m": x}
+    limits: dict
+    sim: dict
+    debris: dict = field(default_factory=dict)
+    notes: tuple = ()
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        out = {"version": REPORT_VERSION}
+        out.update(d)
+        return out

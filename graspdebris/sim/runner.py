@@ -1,0 +1,403 @@
+"""Time stepping of a formation scene: the control loop, per-phase measurements, the log.
+
+``FormationSim`` owns one ``MjData``; ``run_phase`` steps it at the physics rate and calls
+the vectorised controller at ``[validate] control_rate`` (zero-order hold in between).
+Every physics step adds the constraint force on the debris' translational degrees of
+freedom (``qfrc_constraint``: the sum of the contact forces, world frame) to an impulse
+accumulator; the burn's dv is that impulse over the debris mass, along the burn axis
+(DESIGN.md section 7). Everything else is sampled at the control rate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from ..geometry.frames import rotation_angle_deg
+from ..orbit import cw_acceleration
+from .control import Allocator, Gains, agent_torques, debris_torque_cmd, hold_force, saturate, smooth_path
+from .scene import Scene
+from .simlog import LogBuffer
+
+PHASES = ("approach", "squeeze", "burn1", "coast", "squeeze2", "burn2", "disturbance")
+
+
+PRESENCE_TOL = 0.001  # m: a pad no further than this out from its hold point still counts as touching
+
+
+OBSERVER_TAU = 0.1  # s, time constant of the external-force observer (disturbance tests)
+THRUST_HEADROOM = 0.9  # the allocation keeps each agent within this fraction of its max thrust
+
+
+class Unstable(Exception):
+    """The simulation diverged (NaN, MuJoCo reset, penetration runaway)."""
+
+
+@dataclass
+class PhaseStats:
+    """Measurements of one phase (arrays per agent: (n,))."""
+
+    name: str
+    t0: float
+    t1: float = 0.0
+    ticks: int = 0
+    times: list = field(default_factory=list)
+    slip: list = field(default_factory=list)  # (n,) per tick, m
+    rotation: list = field(default_factory=list)  # deg vs the phase's reference attitude
+    formation_rotation: list = field(default_factory=list)  # deg, debris vs the pads (Kabsch)
+    impulse_series: list = field(default_factory=list)  # (3,) contact impulse on the debris
+    thrust_impulse_series: list = field(default_factory=list)  # (n,) N s
+    max_rate: float = 0.0  # rad/s
+    clipped: np.ndarray | None = None  # (n,) ticks with clipped thrust
+    thrust_impulse: np.ndarray | None = None  # (n,) N s
+    lost: list = field(default_factory=list)  # (time, agent)
+    max_penetration: float = 0.0
+    alloc_infeasible: int = 0
+
+
+class FormationSim:
+    def __init__(self, scene: Scene, debris, cfg, gains: Gains | None = None, log: LogBuffer | None = None):
+        self.s = scene
+        self.m = scene.model
+        self.d = mujoco.MjData(self.m)
+        self.cfg = cfg
+        self.g = gains or Gains()
+        self.log = log
+        v = cfg["validate"]
+        self.n = len(scene.agent_bodies)
+        self.dt = float(self.m.opt.timestep)
+        self.K = max(1, int(round(1.0 / (v["control_rate"] * self.dt))))
+        self.log_every = max(1, int(round(v["control_rate"] / v["log_rate"])))
+        self.M = scene.debris_mass
+        self.ma = scene.agent_mass
+        self.Ia = 0.4 * self.ma * float(cfg["agents"]["body_radius"]) ** 2
+        self.tmax = float(cfg["agents"]["max_thrust"])
+        self.headroom = THRUST_HEADROOM
+        self.pad_r = float(cfg["agents"]["pad_radius"])
+        self.inertia = np.asarray(debris.inertia, float)
+        from ..orbit import mean_motion
+
+        self.nmot = mean_motion(cfg["orbit"]["radius"], cfg["orbit"]["mu"])
+        self.mu = float(cfg["grasp"]["friction"])
+        lay = scene.layout
+        self.Q = np.array([_qmat(q) for q in lay.quats])  # agent attitude in the debris frame
+        self.contact_b = lay.contacts.copy()
+        self.normal_b = lay.normals.copy()
+        self.hold_b = np.full((self.n, 3), np.nan)
+        self.touch_point_b = np.full((self.n, 3), np.nan)
+        self.touch_normal_b = np.full((self.n, 3), np.nan)
+        self.touched = np.zeros(self.n, bool)
+        self.alloc: Allocator | None = None
+        self.lp_by_phase: dict[str, int] = {}
+        self.t = 0.0
+        self.steps = 0
+        # index helpers
+        self.geom2agent = -np.ones(self.m.ngeom, int)
+        self.geom2agent[scene.pad_geoms] = np.arange(self.n)
+        self.is_debris_geom = np.zeros(self.m.ngeom, bool)
+        self.is_debris_geom[scene.debris_geoms] = True
+        self.vi = scene.agent_dof[:, None] + np.arange(3)
+        self.wi = self.vi + 3
+        dd = scene.debris_dof
+        self._qc = self.d.qfrc_constraint[dd : dd + 3]
+        self.impulse = np.zeros(3)  # running sum over steps of the contact force on the debris (world), N
+        self.body_mass = self.m.body_mass.copy()
+        self.bodies = np.concatenate([[scene.debris_body], scene.agent_bodies])
+        self.dist_wrench = np.zeros(6)  # external disturbance on the debris (world)
+        self.last_thrust = np.zeros((self.n, 3))
+        self.last_force = np.zeros((self.n, 3))
+        self.last_a_stack = np.zeros(3)
+        self.f_ext = np.zeros(3)  # observer estimate of the external force on the debris (world)
+        mujoco.mj_forward(self.m, self.d)
+
+    # --- state ------------------------------------------------------------------------
+    def state(self) -> dict:
+        d, s = self.d, self.s
+        R_d = d.xmat[s.debris_body].reshape(3, 3).copy()
+        p_d = d.xpos[s.debris_body].copy()
+        v_d = d.qvel[s.debris_dof : s.debris_dof + 3].copy()
+        w_d = R_d @ d.qvel[s.debris_dof + 3 : s.debris_dof + 6]
+        p_a = d.xpos[s.agent_bodies].copy()
+        R_a = d.xmat[s.agent_bodies].reshape(-1, 3, 3).copy()
+        v_a = d.qvel[self.vi]
+        w_a = np.einsum("nij,nj->ni", R_a, d.qvel[self.wi])
+        c = p_a + R_a[:, :, 2] * s.layout.pad_offset
+        pad_b = (c - p_d) @ R_d
+        vrel = v_a + np.cross(w_a, c - p_a) - v_d - np.cross(w_d, c - p_d)
+        return dict(R_d=R_d, p_d=p_d, v_d=v_d, w_d=w_d, p_a=p_a, R_a=R_a, v_a=v_a, w_a=w_a, c=c, pad_b=pad_b,
+                    vrel=vrel)
+
+    def contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """present (n,) bool, min distance (n,) m, contact point (n, 3) world, outward normal (n, 3)."""
+        d = self.d
+        nc = d.ncon
+        present = np.zeros(self.n, bool)
+        dist = np.full(self.n, np.inf)
+        pos = np.full((self.n, 3), np.nan)
+        nrm = np.full((self.n, 3), np.nan)
+        if nc == 0:
+            return present, dist, pos, nrm
+        con = d.contact
+        geom = con.geom[:nc]
+        a1, a2 = self.geom2agent[geom[:, 0]], self.geom2agent[geom[:, 1]]
+        agent = np.maximum(a1, a2)
+        ok = agent >= 0
+        if not np.any(ok):
+            return present, dist, pos, nrm
+        # outward debris normal: frame[0:3] points from geom1 to geom2
+        sign = np.where(self.is_debris_geom[geom[:, 0]], 1.0, -1.0)
+        fr = con.frame[:nc, :3] * sign[:, None]
+        cd = con.dist[:nc]
+        cp = con.pos[:nc]
+        idx = np.where(ok)[0]
+        present[agent[idx]] = True
+        np.minimum.at(dist, agent[idx], cd[idx])
+        pos[agent[idx]] = cp[idx]
+        nrm[agent[idx]] = fr[idx]
+        return present, dist, pos, nrm
+
+    def contact_forces(self) -> np.ndarray:
+        """(n, 3) world force each agent's pad puts on the debris (mj_contactForce; for logs/tests)."""
+        out = np.zeros((self.n, 3))
+        f6 = np.zeros(6)
+        con = self.d.contact
+        for k in range(self.d.ncon):
+            g1, g2 = con.geom[k]
+            a = max(self.geom2agent[g1], self.geom2agent[g2])
+            if a < 0:
+                continue
+            mujoco.mj_contactForce(self.m, self.d, k, f6)
+            fw = con.frame[k].reshape(3, 3).T @ f6[:3]  # force on geom2 from geom1
+            out[a] += fw if self.is_debris_geom[g2] else -fw
+        return out
+
+    # --- control ----------------------------------------------------------------------
+    def _apply(self, st: dict, thrust: np.ndarray, torques: np.ndarray) -> None:
+        d, s = self.d, self.s
+        pos = d.xipos[self.bodies]
+        vel = np.vstack([st["v_d"][None], st["v_a"]])
+        cw = cw_acceleration(pos, vel, self.nmot) * self.body_mass[self.bodies][:, None]
+        xf = d.xfrc_applied
+        xf[s.debris_body, :3] = cw[0] + self.dist_wrench[:3]
+        xf[s.debris_body, 3:] = self.dist_wrench[3:]
+        xf[s.agent_bodies, :3] = cw[1:] + thrust
+        xf[s.agent_bodies, 3:] = torques
+
+    def _approach_cmd(self, st, t_phase: float, T_path: float, standoff: float, f_touch: float):
+        g = self.g
+        delta = 0.02
+        sv, sdot = smooth_path(t_phase, T_path)
+        off = (standoff + delta) * (1 - sv) - delta
+        doff = -(standoff + delta) * sdot
+        R_d, p_d = st["R_d"], st["p_d"]
+        tgt_b = self.contact_b + self.normal_b * (self.pad_r + off)
+        tgt_w = p_d + tgt_b @ R_d.T
+        vt_w = st["v_d"] + np.cross(st["w_d"], tgt_w - p_d) + (self.normal_b @ R_d.T) * doff
+        v_pad = st["v_a"] + np.cross(st["w_a"], st["c"] - st["p_a"])
+        F = self.ma * (g.kp_app * (tgt_w - st["c"]) + g.kd_app * (vt_w - v_pad))
+        hold = np.where(np.isfinite(self.hold_b), self.hold_b, st["pad_b"])
+        Fh = hold_force(st["pad_b"], st["vrel"], hold, self.normal_b, R_d, self.ma, g)
+        push = -(self.normal_b @ R_d.T) * f_touch
+        return np.where(self.touched[:, None], Fh + push, F)
+
+    def _hold_cmd(self, st, a_w: np.ndarray, f_min: float, R_ref, pos_ref, observer: bool = False):
+        """Allocated contact forces + each agent's share of the stack acceleration + hold PD.
+
+        Burns and coast: agents follow the debris' measured acceleration (relative navigation).
+        ``observer`` (disturbance tests): the formation holds the debris still; an observer
+        estimates the external force from the debris' acceleration and the allocation opposes it,
+        agents expect the commanded acceleration only, so the contacts carry the load.
+        """
+        g = self.g
+        R_d = st["R_d"]
+        dd = self.s.debris_dof
+        a_meas = self.d.qacc[dd : dd + 3] - cw_acceleration(st["p_d"], st["v_d"], self.nmot)
+        F_w = self.M * a_w
+        if pos_ref is not None:
+            F_w = F_w - self.M * (g.kp_dpos * (st["p_d"] - pos_ref) + g.kd_dpos * st["v_d"])
+        if observer:
+            raw = self.M * a_meas - self.last_force.sum(axis=0)
+            alpha = self.K * self.dt / (OBSERVER_TAU + self.K * self.dt)
+            self.f_ext += alpha * (raw - self.f_ext)
+            F_w = F_w - self.f_ext
+        tau_b = debris_torque_cmd(R_d, st["w_d"], R_ref, self.inertia, g)
+        f_b, ok = self.alloc(R_d.T @ F_w, tau_b, f_min, R_d.T @ a_w)
+        f_w = f_b @ R_d.T
+        # observer: the debris should move as commanded (contacts + estimated external force)
+        a_stack = (f_w.sum(axis=0) + self.f_ext) / self.M if observer else a_meas
+        Fh = hold_force(st["pad_b"], st["vrel"], self.hold_b, self.normal_b, R_d, self.ma, g)
+        self.last_force = f_w
+        self.last_a_stack = a_stack
+        return f_w + self.ma * a_stack[None] + Fh, ok
+
+    # --- stepping ---------------------------------------------------------------------
+    def _check(self, dist_min: float) -> None:
+        d = self.d
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            raise Unstable(f"state became non-finite at t = {self.t:.3f} s")
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            raise Unstable(f"MuJoCo reported bad accelerations (reset) at t = {self.t:.3f} s")
+        if -dist_min > 0.5 * self.pad_r:
+            raise Unstable(f"penetration runaway ({-dist_min:.3g} m) at t = {self.t:.3f} s")
+
+    def run_phase(self, name: str, duration: float, mode: str, accel=None, f_min: float = 0.0, R_ref=None,
+                  pos_ref=None, thrusting: bool = False, stop_when_touched: bool = False,
+                  approach: tuple | None = None, rehold: bool = False, observer: bool = False) -> PhaseStats:
+        """Run ``duration`` seconds in ``mode`` ("approach" or "hold").
+
+        accel : callable (t_phase, dv_measured (3,) world since the phase start) -> (3,) world
+        commanded stack acceleration (hold mode). ``rehold``: hold points = pads' current positions.
+        """
+        ps = PhaseStats(name, self.t)
+        ps.clipped = np.zeros(self.n, int)
+        ps.thrust_impulse = np.zeros(self.n)
+        ticks = int(np.ceil(duration / (self.K * self.dt) - 1e-9))
+        tick_dt = self.K * self.dt
+        loss_ticks = max(1, int(np.ceil(self.cfg["validate"]["contact_loss_time"] / tick_dt)))
+        absent = np.zeros(self.n, int)
+        lost_flag = np.zeros(self.n, bool)
+        if R_ref is None:
+            R_ref = self.d.xmat[self.s.debris_body].reshape(3, 3).copy()
+        zero3 = np.zeros(3)
+        t_start = self.t
+        imp0 = self.impulse.copy()
+        lp0 = self.alloc.solves if self.alloc is not None else 0
+        if rehold:
+            self.hold_b = self.state()["pad_b"]
+        for k in range(ticks):
+            tp = self.t - t_start
+            st = self.state()
+            present, dist, cpos, cnrm = self.contacts()
+            if mode == "approach":
+                new = present & ~self.touched
+                if np.any(new):
+                    self.touched |= new
+                    self.hold_b[new] = st["pad_b"][new]
+                    self.touch_point_b[new] = (cpos[new] - st["p_d"]) @ st["R_d"]
+                    self.touch_normal_b[new] = cnrm[new] @ st["R_d"]
+                if stop_when_touched and self.touched.all():
+                    break
+                T = self._approach_cmd(st, tp, *approach)
+                ok = True
+            else:
+                a_w = accel(tp, (self.impulse - imp0) * self.dt / self.M) if accel is not None else zero3
+                fm = f_min(tp) if callable(f_min) else f_min
+                T, ok = self._hold_cmd(st, a_w, fm, R_ref, pos_ref, observer)
+                a_stack_ff = self.last_a_stack
+            T, clipped = saturate(T, self.tmax)
+            tq = agent_torques(st["R_a"], st["w_a"], st["R_d"], st["w_d"], self.Q, self.Ia, self.g)
+            if mode != "approach" or np.any(self.touched):
+                # feedforward: cancel the torque of the pad's contact reaction about the agent's centre
+                lever = st["R_a"][:, :, 2] * (self.s.layout.pad_offset + self.pad_r)
+                f_c = T - self.ma * (a_stack_ff if mode != "approach" else zero3)
+                tq = tq + np.where(self.touched[:, None], np.cross(lever, f_c), 0.0)
+            self._apply(st, T, tq)
+            self.last_thrust = T
+            # measurements (state at the start of the tick)
+            if np.any(np.isfinite(self.hold_b)):
+                slip = np.linalg.norm(st["pad_b"] - self.hold_b, axis=1)
+            else:
+                slip = np.zeros(self.n)
+            ps.slip.append(np.nan_to_num(slip))
+            ps.times.append(tp)
+            ps.rotation.append(rotation_angle_deg(st["R_d"] @ R_ref.T))
+            ps.formation_rotation.append(_kabsch_deg(self.hold_b, st["pad_b"]))
+            ps.impulse_series.append(self.impulse.copy())
+            ps.thrust_impulse_series.append(ps.thrust_impulse.copy())
+            ps.max_rate = max(ps.max_rate, float(np.linalg.norm(st["w_d"])))
+            if not ok:
+                ps.alloc_infeasible += 1
+            if thrusting:
+                ps.clipped += clipped
+                # a contact flickering at sub-micron separations is not lost: the pad must also be
+                # PRESENCE_TOL out from its hold point along the normal
+                out = np.einsum("nd,nd->n", st["pad_b"] - self.hold_b, self.normal_b)
+                near = present | (np.nan_to_num(out, nan=np.inf) <= PRESENCE_TOL)
+                absent = np.where(near, 0, absent + 1)
+                newly = (absent >= loss_ticks) & ~lost_flag
+                for i in np.where(newly)[0]:
+                    ps.lost.append((round(tp - (loss_ticks - 1) * tick_dt, 4), int(i)))
+                lost_flag |= newly
+            if np.any(present):
+                ps.max_penetration = max(ps.max_penetration, float(-np.min(dist[present])))
+            self._check(float(np.min(dist[present])) if np.any(present) else 0.0)
+            if self.log is not None and (self.steps // self.K) % self.log_every == 0:
+                self.log.add(self.t, name, st, T, self.contact_forces(), slip, self.impulse * self.dt / self.M,
+                             self.tmax)
+            ps.thrust_impulse += np.linalg.norm(T, axis=1) * tick_dt
+            ps.ticks += 1
+            qc, imp = self._qc, self.impulse
+            for _ in range(self.K):
+                mujoco.mj_step(self.m, self.d)
+                imp += qc
+            self.steps += self.K
+            self.t += tick_dt
+        ps.t1 = self.t
+        if self.alloc is not None:
+            self.lp_by_phase[name] = self.lp_by_phase.get(name, 0) + self.alloc.solves - lp0
+        return ps
+
+    # --- helpers for phases -----------------------------------------------------------
+    def contact_impulse(self) -> np.ndarray:
+        """Contact impulse on the debris so far (world, N s)."""
+        return self.impulse * self.dt
+
+    def recentre(self) -> None:
+        """Re-centre the Hill frame on the debris: debris at the origin, at rest (translation)."""
+        d, s = self.d, self.s
+        p0 = d.qpos[s.debris_qpos : s.debris_qpos + 3].copy()
+        v0 = d.qvel[s.debris_dof : s.debris_dof + 3].copy()
+        for qa, da in [(s.debris_qpos, s.debris_dof)] + list(zip(s.agent_qpos, s.agent_dof)):
+            d.qpos[qa : qa + 3] -= p0
+            d.qvel[da : da + 3] -= v0
+        mujoco.mj_forward(self.m, d)
+
+    def make_allocator(self, margin: float, scale: float) -> Allocator:
+        """Allocation at the touched-down contacts (body frame, actual hull normals)."""
+        p = np.where(np.isfinite(self.touch_point_b), self.touch_point_b, self.contact_b)
+        nrm = np.where(np.isfinite(self.touch_normal_b), self.touch_normal_b, self.normal_b)
+        self.normal_b = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+        e = int(self.cfg["grasp"]["cone_edges"])
+        self.alloc = Allocator(p, self.normal_b, self.mu, e, margin, self.ma, self.headroom * self.tmax, scale)
+        return self.alloc
+
+    def save(self) -> tuple:
+        size = mujoco.mj_stateSize(self.m, mujoco.mjtState.mjSTATE_INTEGRATION)
+        st = np.empty(size)
+        mujoco.mj_getState(self.m, self.d, st, mujoco.mjtState.mjSTATE_INTEGRATION)
+        last = None if self.alloc is None else self.alloc._last
+        return st, self.t, self.impulse.copy(), last
+
+    def restore(self, saved: tuple) -> None:
+        st, t, imp, last = saved
+        mujoco.mj_setState(self.m, self.d, st, mujoco.mjtState.mjSTATE_INTEGRATION)
+        self.d.xfrc_applied[:] = 0.0
+        self.d.warning.number[:] = 0
+        mujoco.mj_forward(self.m, self.d)
+        self.t = t
+        self.impulse[:] = imp
+        self.f_ext[:] = 0.0
+        self.last_force[:] = 0.0
+        if self.alloc is not None:
+            self.alloc._last = last
+
+
+def _qmat(q) -> np.ndarray:
+    from ..geometry.frames import quat_to_matrix
+
+    return quat_to_matrix(q)
+
+
+def _kabsch_deg(ref: np.ndarray, cur: np.ndarray) -> float:
+    """Rotation (deg) of the best fit taking point set ``ref`` to ``cur`` ((n, 3), NaN rows ignored)."""
+    ok = np.isfinite(ref).all(axis=1) & np.isfinite(cur).all(axis=1)
+    if ok.sum() < 3:
+        return 0.0
+    a = ref[ok] - ref[ok].mean(axis=0)
+    b = cur[ok] - cur[ok].mean(axis=0)
+    U, _, Vt = np.linalg.svd(a.T @ b)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    R = Vt.T @ D @ U.T
+    return rotation_angle_deg(R)

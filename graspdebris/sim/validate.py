@@ -1,0 +1,458 @@
+"""``validate``: fly one planned formation through the mission in MuJoCo and score it.
+
+Pure in its inputs: ``validate_plan(plan dict, formation index, config, options)`` returns a
+frozen, picklable :class:`ValidationReport` (deterministic apart from ``sim.wall_s``).
+Phases (DESIGN.md section 7): approach, squeeze, burn 1, coast, squeeze 2, burn 2, then the
+12 disturbance tests, each from a fresh copy of the squeezed state.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FormationError, MeshError
+from ..grasp.forces import max_stack_acceleration
+from ..io import parse_contacts
+from ..orbit import G0, graveyard_altitude, hohmann
+from .control import Gains
+from .hulls import Hulls, decompose
+from .report import BurnResult, CoastResult, DisturbanceResult, ValidationReport
+from .runner import PHASES, FormationSim, PhaseStats, Unstable
+from .scene import AgentLayout, compile_scene, export_scene, layout_agents
+from .simlog import LogBuffer, SimLog
+
+BURN_AXIS = np.array([0.0, 1.0, 0.0])
+
+
+@dataclass(frozen=True)
+class ValidateOptions:
+    plan_path: str = ""
+    mesh_path: str | None = None  # a moved mesh (its sha256 must match the plan's)
+    record: bool = False  # keep a SimLog for the Rerun recorder
+    snapshot: bool = False  # render the formation at contact and after burn 1
+    export_scene: str | None = None  # write the MJCF here
+    use_cache: bool = True
+    disturbance: bool = True
+    coast_and_burn2: bool = True
+
+
+@dataclass(frozen=True)
+class ValidationRun:
+    report: ValidationReport
+    log: SimLog | None
+    images: tuple  # ((name, (H, W, 3) uint8), ...)
+    exported: tuple  # paths written by export_scene
+
+
+@dataclass(frozen=True)
+class Prepared:
+    debris: object
+    hulls: Hulls
+    layout: AgentLayout
+    planned_b: np.ndarray  # (n, 3) planned contacts, body frame
+    normals_b: np.ndarray  # (n, 3) outward, body frame
+    hull_offsets: np.ndarray  # (n,) m from the planned contact to the hull surface
+
+
+def load_plan_debris(plan: dict, cfg, mesh_path: str | None = None):
+    """The plan's debris model, from its mesh (or the moved ``mesh_path``), sha256-checked."""
+    from ..geometry import load_debris
+    from ..geometry.debris import file_sha256
+
+    path = Path(mesh_path) if mesh_path else Path(str(plan["mesh"]))
+    if not path.exists():
+        hint = "" if mesh_path else " (moved? pass --mesh PATH)"
+        raise MeshError(f"{path}: the plan's mesh file not found{hint}")
+    if path.is_dir():
+        raise MeshError(f"{path}: is a directory, not a mesh file")
+    sha = file_sha256(path)
+    if plan.get("mesh_sha256") and sha != plan["mesh_sha256"]:
+        raise MeshError(f"{path}: mesh changed since planning (sha256 {sha[:12]}... does not match the plan's "
+                        f"{str(plan['mesh_sha256'])[:12]}...)")
+    units = plan.get("units", "m")
+    scale = float(plan.get("scale", 1.0))
+    if cfg.get("debris", "size") is not None:
+        scale = 1.0
+    return load_debris(path, cfg, units, scale)
+
+
+def prepare(plan: dict, index: int, cfg, mesh_path: str | None = None, use_cache: bool = True) -> Prepared:
+    from ..geometry import project_contacts
+
+    forms = plan["formations"]
+    if not (0 <= index < len(forms)):
+        raise FormationError(f"--index {index} out of range (plan has {len(forms)} formations)")
+    form = parse_contacts(forms[index].get("contacts") if isinstance(forms[index], dict) else None,
+                          f"formation {index}")
+    if len(form.positions) < 2:
+        raise FormationError(f"formation {index}: needs at least 2 contacts (got {len(form.positions)})")
+    debris = load_plan_debris(plan, cfg, mesh_path)
+    pos, nrm, _ = project_contacts(debris, form.positions, form.normals)
+    sc = cfg["sim"]
+    hulls = decompose(debris.mesh, sc["coacd_threshold"], sc["coacd_max_hulls"], use_cache=use_cache)
+    pb = debris.to_body(pos)
+    nb = debris.dir_to_body(nrm)
+    nb = nb / np.linalg.norm(nb, axis=1, keepdims=True)
+    hull_pts, offs = _hull_points(debris, hulls, pb, nb)
+    layout = layout_agents(hull_pts, nb, cfg["agents"])
+    return Prepared(debris, hulls, layout, pb, nb, offs)
+
+
+def _hull_points(debris, hulls: Hulls, pb, nb):
+    """Where an agent flying in along -normal first meets the hulls (body frame); fallback nearest."""
+    import trimesh
+
+    hm = hulls.combined()
+    hm = trimesh.Trimesh(debris.to_body(hm.vertices), hm.faces, process=False)
+    reach = 0.25 * debris.size + 1.0
+    origins = pb + nb * reach
+    pts = pb.copy()
+    try:
+        locs, ray_idx, _ = hm.ray.intersects_location(origins, -nb, multiple_hits=True)
+    except Exception:
+        locs, ray_idx = np.zeros((0, 3)), np.zeros(0, int)
+    for i in range(len(pb)):
+        hits = locs[ray_idx == i]
+        if len(hits):
+            # first hit along the approach
+            pts[i] = hits[np.argmin(np.linalg.norm(hits - origins[i], axis=1))]
+        else:
+            c, _, _ = trimesh.proximity.closest_point(hm, pb[i : i + 1])
+            pts[i] = c[0]
+    return pts, np.linalg.norm(pts - pb, axis=1)
+
+
+def _ramp(a: float, t_r: float, T: float | None, k_dv: float = 0.1):
+    """Burn schedule: a ramped up (and down at T) over t_r, plus k_dv x the dv shortfall (1/s),
+    so the measured dv tracks the schedule (a burn is cut on measured dv in practice)."""
+    e = BURN_AXIS
+
+    def ref(t: float) -> float:
+        if t_r <= 0:
+            return a * t
+        up = 0.5 * t * t / t_r if t < t_r else 0.5 * t_r + (t - t_r)
+        if T is not None and t > T - t_r:
+            x = min(t, T) - (T - t_r)
+            up = 0.5 * t_r + (T - 2 * t_r) + x - 0.5 * x * x / t_r
+        return a * up
+
+    def f(t: float, dv_meas=None) -> np.ndarray:
+        r = min(t / t_r, 1.0) if t_r > 0 else 1.0
+        if T is not None and t_r > 0:
+            r = min(r, max((T - t) / t_r, 0.0))
+        corr = 0.0 if dv_meas is None or r <= 0 else k_dv * (ref(t) - float(dv_meas @ e))
+        corr = float(np.clip(corr, -0.05 * a, 0.05 * a))
+        return (a * r + corr) * e
+
+    return f
+
+
+def _linear_rate(t, y) -> float:
+    """Slope of a least-squares line through (t, y) (per s), >= 0."""
+    t = np.asarray(t, float)
+    y = np.asarray(y, float)
+    if len(t) < 3 or np.ptp(t) <= 0:
+        return 0.0
+    return max(float(np.polyfit(t, y, 1)[0]), 0.0)
+
+
+def _burn_result(name, ps: PhaseStats, dv_target, a, T_tot, t_r, W, sim: FormationSim, isp) -> BurnResult:
+    times = np.asarray(ps.times)
+    slip = np.asarray(ps.slip)  # (k, n)
+    rot = np.asarray(ps.rotation)
+    imp = np.asarray(ps.impulse_series) * sim.dt  # N s at tick starts
+    imp_end = sim.contact_impulse()
+    J = imp_end - imp[0]
+    dv_sim = float(J @ BURN_AXIS / sim.M)
+    extrap = W < T_tot
+    thr = ps.thrust_impulse.copy()
+    if extrap:
+        steady = times >= t_r
+        late = times >= t_r + 0.5 * (times[-1] - t_r) if np.any(steady) else steady
+        if np.sum(steady) >= 2:
+            ts, js = times[steady], imp[steady] @ BURN_AXIS / sim.M
+            a_meas = _linear_rate(ts, js) if np.ptp(ts) > 0 else a
+            ti = np.asarray(ps.thrust_impulse_series)[steady]
+            rate_thr = (ti[-1] - ti[0]) / max(ts[-1] - ts[0], 1e-9)
+        else:
+            a_meas, rate_thr = a, thr / max(W, 1e-9)
+        remaining = max(T_tot - W - 0.5 * t_r, 0.0)
+        dv_ach = dv_sim + a_meas * remaining
+        rates = np.array([_linear_rate(times[late], slip[late, i]) for i in range(slip.shape[1])])
+        final = slip[-1] + rates * (T_tot - W)
+        per_max = np.maximum(slip.max(axis=0), final)
+        rot_max = max(float(rot.max()), float(rot[-1] + _linear_rate(times[late], rot[late]) * (T_tot - W)))
+        thr = thr + rate_thr * remaining
+    else:
+        dv_ach = dv_sim
+        final = slip[-1]
+        per_max = slip.max(axis=0)
+        rot_max = float(rot.max())
+    sat = float(np.max(ps.clipped) / max(ps.ticks, 1))
+    return BurnResult(
+        name=name, delta_v_target=float(dv_target), delta_v_achieved=float(dv_ach), delta_v_simulated=dv_sim,
+        duration_s=float(T_tot), simulated_s=float(min(W, T_tot)), extrapolated=bool(extrap), acceleration=float(a),
+        max_slip_m=float(per_max.max()), final_slip_m=tuple(float(x) for x in final),
+        slip_per_contact_m=tuple(float(x) for x in per_max), max_rotation_deg=rot_max,
+        peak_rate_deg_s=float(np.degrees(ps.max_rate)), contacts_lost=len(ps.lost), lost_events=tuple(ps.lost),
+        saturation=sat, propellant_kg=tuple(float(x / (isp * G0)) for x in thr),
+        max_penetration_m=float(ps.max_penetration), allocation_infeasible=int(ps.alloc_infeasible),
+    )
+
+
+def _first_time(times, values, limit) -> float:
+    idx = np.where(np.asarray(values) > limit)[0]
+    return float(times[idx[0]]) if len(idx) else float(times[-1]) if len(times) else 0.0
+
+
+def _judge_burn(b: BurnResult, ps: PhaseStats, lim: dict, failures: list) -> None:
+    n = b.name
+    times = np.asarray(ps.times)
+    slip = np.asarray(ps.slip)
+    ex = " (extrapolated)" if b.extrapolated else ""
+    for i, s in enumerate(b.slip_per_contact_m):
+        if s > lim["slip_m"]:
+            t = _first_time(times, slip[:, i], lim["slip_m"]) if slip[:, i].max() > lim["slip_m"] else b.duration_s
+            failures.append(f"{n}: contact {i} slipped {s:.4g} m > {lim['slip_m']:.4g} m{ex} (t = {t:.1f} s)")
+    if b.max_rotation_deg > lim["rotation_deg"]:
+        rot = np.asarray(ps.rotation)
+        t = _first_time(times, rot, lim["rotation_deg"]) if rot.max() > lim["rotation_deg"] else b.duration_s
+        failures.append(f"{n}: debris rotated {b.max_rotation_deg:.3g} deg > {lim['rotation_deg']:.3g} deg{ex} "
+                        f"(t = {t:.1f} s)")
+    for t, i in b.lost_events:
+        failures.append(f"{n}: contact {i} lost while thrusting (t = {t:.2f} s)")
+    if b.saturation > lim["clip_fraction"]:
+        failures.append(f"{n}: thrust clipped on {100 * b.saturation:.2f}% of control steps > "
+                        f"{100 * lim['clip_fraction']:.2f}%")
+    err = abs(b.delta_v_achieved - b.delta_v_target) / max(b.delta_v_target, 1e-12)
+    if err > lim["dv_tolerance"]:
+        failures.append(f"{n}: dv {b.delta_v_achieved:.4g} m/s vs target {b.delta_v_target:.4g} m/s "
+                        f"({100 * err:.2f}% > {100 * lim['dv_tolerance']:.2f}%){ex}")
+    if b.duration_s > lim["max_burn_time"]:
+        failures.append(f"{n}: burn takes {b.duration_s:.0f} s > max_burn_time {lim['max_burn_time']:.0f} s")
+
+
+def validate_plan(plan: dict, index: int, cfg, options: ValidateOptions | None = None) -> ValidationReport:
+    """Validate formation ``index`` of ``plan`` (a plan.json dict) under ``cfg``."""
+    return run_validation(plan, index, cfg, options or ValidateOptions()).report
+
+
+def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None = None) -> ValidationRun:
+    """Everything ``validate`` does; also the log (``options.record``) and pictures (``options.snapshot``)."""
+    opt = options or ValidateOptions()
+    wall0 = time.perf_counter()
+    prep = prepare(plan, index, cfg, opt.mesh_path, opt.use_cache)
+    deb, v, ag = prep.debris, cfg["validate"], cfg["agents"]
+    exported: tuple = ()
+    if opt.export_scene:
+        exported = tuple(str(p) for p in export_scene(opt.export_scene, deb, prep.hulls, prep.layout, cfg))
+    scene = compile_scene(deb, prep.hulls, prep.layout, cfg)
+    log = LogBuffer(PHASES) if opt.record else None
+    sim = FormationSim(scene, deb, cfg, Gains(), log)
+    n = len(prep.planned_b)
+    mu, edges = float(cfg["grasp"]["friction"]), int(cfg["grasp"]["cone_edges"])
+    margin, fmin = float(v["friction_margin"]), float(v["min_normal_force"])
+    isp = float(ag["isp"])
+    lim = {
+        "slip_m": float(min(v["slip_limit"], v["slip_fraction"] * deb.size)),
+        "rotation_deg": float(v["rotation_limit_deg"]),
+        "clip_fraction": float(v["clip_fraction"]),
+        "dv_tolerance": float(v["dv_tolerance"]),
+        "max_burn_time": float(v["max_burn_time"]),
+        "contact_loss_time": float(v["contact_loss_time"]),
+    }
+    bf = max_stack_acceleration(prep.planned_b, prep.normals_b, mu, edges, deb.mass, float(ag["mass"]),
+                                float(ag["max_thrust"]), margin, fmin, tuple(BURN_AXIS), float(v["burn_fraction"]))
+    a_burn = float(bf.acceleration)
+    r1 = float(cfg["orbit"]["radius"])
+    hm = hohmann(r1, r1 + graveyard_altitude(cfg["orbit"]), float(cfg["orbit"]["mu"]))
+    failures: list[str] = []
+    notes: list[str] = []
+    burns: list[BurnResult] = []
+    dists: list[DisturbanceResult] = []
+    coast: CoastResult | None = None
+    images: list = []
+    prop = np.zeros(n)
+    completed = True
+    snapshot_state = None
+
+    def render(name):
+        if opt.snapshot:
+            from .render import render_scene
+
+            images.append((name, render_scene(scene.model, sim.d, deb.size)))
+
+    try:
+        # 1. approach
+        ps = sim.run_phase("approach", float(v["approach_time"]), "approach", stop_when_touched=True,
+                           approach=(0.75 * float(v["approach_time"]), float(ag["standoff"]), fmin))
+        if log is not None:
+            log.span("approach", ps.t0, ps.t1)
+        prop += ps.thrust_impulse / (isp * G0)
+        if not sim.touched.all():
+            miss = [int(i) for i in np.where(~sim.touched)[0]]
+            failures.append(f"approach: agent(s) {miss} did not touch down within approach_time "
+                            f"{v['approach_time']:.1f} s")
+            completed = False
+            raise _Stop()
+        # 2. squeeze (preload ramped in 5 levels)
+        sim.make_allocator(margin, max(deb.mass * a_burn, float(v["preload"]), 1e-3))
+        pre = float(v["preload"])
+        T_sq = float(v["squeeze_time"])
+        ramp = lambda t: fmin + (pre - fmin) * min(np.ceil(5 * t / max(0.5 * T_sq, 1e-9)) / 5, 1.0)  # noqa: E731
+        ps = sim.run_phase("squeeze", T_sq, "hold", f_min=ramp)
+        if log is not None:
+            log.span("squeeze", ps.t0, ps.t1)
+        prop += ps.thrust_impulse / (isp * G0)
+        sim.recentre()
+        snapshot_state = sim.save()
+        render("contact")
+        if a_burn <= 0.0:
+            failures.append("burn1: no contact forces inside the friction cones can push this formation along +y "
+                            "(max feasible stack acceleration 0)")
+            raise _Stop()
+        # 3-5. burns and coast
+        plan_burns = [("burn1", hm.dv1)]
+        if opt.coast_and_burn2:
+            plan_burns.append(("burn2", hm.dv2))
+        W_cfg = float(v["burn_window"])
+        for bi, (name, dv) in enumerate(plan_burns):
+            if bi == 1:
+                cw_ = float(v["coast_window"])
+                cp = float(v["coast_preload"])
+                sim.recentre()
+                pc = sim.run_phase("coast", cw_, "hold", f_min=cp, rehold=True)
+                if log is not None:
+                    log.span("coast", pc.t0, pc.t1)
+                rate = pc.thrust_impulse / max(cw_, 1e-9)
+                cprop = rate * hm.transfer_time / (isp * G0)
+                prop += cprop
+                slip = np.asarray(pc.slip) if pc.slip else np.zeros((1, n))
+                coast = CoastResult(
+                    total_s=float(hm.transfer_time), simulated_s=cw_, analytic_s=float(hm.transfer_time - cw_),
+                    preload_n=cp, max_slip_m=float(slip.max()), max_rotation_deg=float(max(pc.rotation, default=0.0)),
+                    propellant_kg=tuple(float(x) for x in cprop),
+                    note=f"{cw_:g} s of the {hm.transfer_time / 3600:.2f} h transfer coast simulated, the rest "
+                         "propagated analytically (Hohmann ellipse, formation held rigid); propellant is the "
+                         "simulated station-keeping rate over the whole coast")
+                ps2 = sim.run_phase("squeeze2", T_sq, "hold", f_min=lambda t: cp + (pre - cp) * min(
+                    np.ceil(5 * t / max(0.5 * T_sq, 1e-9)) / 5, 1.0))
+                if log is not None:
+                    log.span("squeeze2", ps2.t0, ps2.t1)
+                prop += ps2.thrust_impulse / (isp * G0)
+            t_r = min(2.0, 0.1 * dv / a_burn)
+            T_tot = dv / a_burn + t_r
+            W = T_tot if W_cfg <= 0 else min(W_cfg, T_tot)
+            if T_tot > lim["max_burn_time"] and W_cfg <= 0:
+                W = min(W, lim["max_burn_time"])
+            sim.recentre()
+            R_ref = sim.d.xmat[scene.debris_body].reshape(3, 3).copy()
+            ps = sim.run_phase(name, W, "hold", accel=_ramp(a_burn, t_r, T_tot), f_min=fmin, R_ref=R_ref,
+                               thrusting=True, rehold=True)
+            if log is not None:
+                log.span(name, ps.t0, ps.t1)
+            b = _burn_result(name, ps, dv, a_burn, T_tot, t_r, W, sim, isp)
+            burns.append(b)
+            prop += np.asarray(b.propellant_kg)
+            _judge_burn(b, ps, lim, failures)
+            if bi == 0:
+                render("after_burn1")
+        # 6. disturbance tests
+        if opt.disturbance and snapshot_state is not None:
+            F0 = float(v["disturbance_factor"]) * deb.mass * a_burn
+            lever = float(v["disturbance_lever"]) * deb.size
+            Td = float(v["disturbance_time"])
+            for kind in ("force", "torque"):
+                for ax in range(3):
+                    for sgn in (1.0, -1.0):
+                        e = np.zeros(3)
+                        e[ax] = sgn
+                        sim.restore(snapshot_state)
+                        mag = F0 if kind == "force" else F0 * lever
+                        sim.dist_wrench = np.concatenate([mag * e, np.zeros(3)]) if kind == "force" else \
+                            np.concatenate([np.zeros(3), mag * e])
+                        p_ref = sim.d.xpos[scene.debris_body].copy()
+                        R_ref = sim.d.xmat[scene.debris_body].reshape(3, 3).copy()
+                        pd = sim.run_phase("disturbance", Td, "hold", f_min=pre, R_ref=R_ref, pos_ref=p_ref,
+                                           thrusting=True, rehold=True, observer=True)
+                        sim.dist_wrench = np.zeros(6)
+                        ms = float(np.max(pd.slip)) if pd.slip else 0.0
+                        mr = float(np.max(pd.formation_rotation)) if pd.formation_rotation else 0.0
+                        held = ms <= lim["slip_m"] and mr <= lim["rotation_deg"] and not pd.lost
+                        dists.append(DisturbanceResult(kind, tuple(e.tolist()), mag, bool(held), ms, mr, len(pd.lost)))
+                        if not held:
+                            why = []
+                            if ms > lim["slip_m"]:
+                                why.append(f"slip {ms:.3g} m > {lim['slip_m']:.3g} m")
+                            if mr > lim["rotation_deg"]:
+                                why.append(f"rotation {mr:.3g} deg > {lim['rotation_deg']:.3g} deg")
+                            if pd.lost:
+                                why.append(f"contact {pd.lost[0][1]} lost at t = {pd.lost[0][0]:.2f} s")
+                            lab = ("+" if sgn > 0 else "-") + "xyz"[ax]
+                            failures.append(f"disturbance {kind} {lab} ({mag:.3g} {'N' if kind == 'force' else 'N m'}"
+                                            f"): not held ({'; '.join(why)})")
+    except _Stop:
+        pass
+    except Unstable as e:
+        failures.append(f"unstable simulation: {e}")
+        completed = False
+    if log is not None:
+        log_out = log.finish(deb.to_body(deb.mesh.vertices), deb.mesh.faces,
+                             [deb.to_body(h) for h in prep.hulls.vertices], prep.hulls.faces,
+                             ag["pad_radius"], ag["body_radius"])
+    else:
+        log_out = None
+    if any(b.extrapolated for b in burns):
+        notes.append(f"burns simulated for burn_window = {float(v['burn_window']):g} s and extrapolated "
+                     "(slip and rotation linearly, dv at the measured acceleration)")
+    touched = np.where(np.isfinite(sim.touch_point_b), sim.touch_point_b, np.nan)
+    contacts = []
+    for i in range(n):
+        tp = touched[i]
+        ok = bool(np.all(np.isfinite(tp)))
+        contacts.append({
+            "planned": [float(x) for x in deb.to_mesh(prep.planned_b[i : i + 1])[0]],
+            "touched": [float(x) for x in deb.to_mesh(tp[None])[0]] if ok else None,
+            "offset_m": float(np.linalg.norm(tp - prep.planned_b[i])) if ok else None,
+            "hull_offset_m": float(prep.hull_offsets[i]),
+        })
+    sim_info = {
+        "timestep": float(cfg["sim"]["timestep"]),
+        "steps": int(sim.steps),
+        "simulated_s": float(sim.t),
+        "wall_s": float(time.perf_counter() - wall0),
+        "control_rate": float(v["control_rate"]),
+        "lp_solves": int(sim.alloc.solves) if sim.alloc else 0,
+        "lp_solves_by_phase": dict(sim.lp_by_phase),
+        "settings": dict(cfg["sim"]),
+        "hulls": len(prep.hulls),
+        "hull_method": prep.hulls.method,
+        "hull_cache_hit": bool(prep.hulls.cached),
+        "burn_acceleration": a_burn,
+        "max_stack_acceleration": float(bf.max_acceleration),
+        "orbit": {"radius": r1, "graveyard_altitude": float(graveyard_altitude(cfg["orbit"])),
+                  "transfer_time_s": float(hm.transfer_time)},
+    }
+    passed = completed and not failures and len(burns) == len(plan_burns_names(opt))
+    rep = ValidationReport(
+        plan=str(opt.plan_path or plan.get("mesh", "")), formation_index=int(index), passed=bool(passed),
+        completed=bool(completed), failures=tuple(failures), burns=tuple(burns), coast=coast,
+        disturbance_tests=tuple(dists), propellant_kg=tuple(float(x) for x in prop), contacts=tuple(contacts),
+        limits=lim, sim=sim_info,
+        debris={"mesh": str(deb.path), "sha256": deb.sha256, "mass": float(deb.mass), "size": float(deb.size),
+                "mass_method": deb.mass_method},
+        notes=tuple(notes),
+    )
+    return ValidationRun(rep, log_out, tuple(images), exported)
+
+
+def plan_burns_names(opt: ValidateOptions) -> tuple:
+    return ("burn1", "burn2") if opt.coast_and_burn2 else ("burn1",)
+
+
+class _Stop(Exception):
+    pass
