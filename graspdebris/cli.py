@@ -299,6 +299,98 @@ def plan(
         typer.echo(plan_summary(data, output))
 
 
+
+def validation_summary(rep: dict) -> str:
+    """Readable summary of a validation report dict."""
+    lines = [f"{rep['plan']} formation {rep['formation_index']}: {'PASSED' if rep['passed'] else 'FAILED'}"
+             + ("" if rep["completed"] else " (run stopped early)")]
+    for b in rep["burns"]:
+        ex = " (extrapolated)" if b["extrapolated"] else ""
+        lines.append(
+            f"  {b['name']}: dv {b['delta_v_achieved']:.4g}/{b['delta_v_target']:.4g} m/s{ex}, "
+            f"{b['duration_s']:.0f} s ({b['simulated_s']:.0f} s simulated), accel {b['acceleration']:.3g} m/s^2, "
+            f"max slip {1000 * b['max_slip_m']:.3g} mm, rotation {b['max_rotation_deg']:.3g} deg, "
+            f"contacts lost {b['contacts_lost']}, clipped {100 * b['saturation']:.2g}%")
+    c = rep.get("coast")
+    if c:
+        lines.append(f"  coast: {c['total_s'] / 3600:.2f} h ({c['simulated_s']:g} s simulated, rest analytic), "
+                     f"max slip {1000 * c['max_slip_m']:.3g} mm")
+    d = rep["disturbance_tests"]
+    if d:
+        lines.append(f"  disturbance tests: {sum(x['held'] for x in d)}/{len(d)} held")
+    if rep["propellant_kg"]:
+        lines.append(f"  propellant per agent: {', '.join(f'{x:.3g}' for x in rep['propellant_kg'])} kg")
+    s = rep["sim"]
+    lines.append(f"  sim: {s['steps']} steps, {s['simulated_s']:.0f} s simulated in {s['wall_s']:.1f} s, "
+                 f"{s['hulls']} hulls ({s['hull_method']}{', cached' if s['hull_cache_hit'] else ''})")
+    for f in rep["failures"]:
+        lines.append(f"  failed: {f}")
+    for n in rep.get("notes", ()):
+        lines.append(f"  note: {n}")
+    return "\n".join(lines)
+
+
+@app.command()
+@_handle
+def validate(
+    plan_file: Path = typer.Argument(..., metavar="PLAN", help="plan.json written by 'graspdebris plan'."),
+    index: int = typer.Option(0, "--index", help="Formation index in the plan (0 = best)."),
+    config: Optional[Path] = typer.Option(None, "--config", help="TOML config over the plan's config."),
+    output: Path = typer.Option(Path("report.json"), "--output", "-o", help="Report file to write."),
+    record: Optional[Path] = typer.Option(None, "--record", help="Write a Rerun recording (.rrd)."),
+    export_scene: Optional[Path] = typer.Option(None, "--export-scene", help="Write the MuJoCo scene (MJCF)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the report as JSON on stdout."),
+    strict: bool = typer.Option(False, "--strict", help="Exit 1 when the validation fails."),
+    snapshot: Optional[Path] = typer.Option(None, "--snapshot", help="PNG of the formation at contact and after burn 1."),
+    mesh: Optional[Path] = typer.Option(None, "--mesh", help="The plan's mesh moved here (sha256 must match)."),
+):
+    """Fly a planned formation through approach, burns, coast and disturbance tests in MuJoCo; score it."""
+    from .io import dumps, load_plan, write_json
+
+    if index < 0:
+        raise UsageError(f"--index {index}: must be >= 0")
+    for opt_name, p, ext in (("--record", record, ".rrd"), ("--snapshot", snapshot, ".png")):
+        if p is not None and p.suffix.lower() != ext:
+            raise UsageError(f"{opt_name} {p}: must end in {ext}")
+    if snapshot is not None:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    plan_d = load_plan(plan_file)
+    cfg = _config(config, base=plan_d["config"])
+    from .sim.validate import ValidateOptions, run_validation
+
+    opts = ValidateOptions(plan_path=str(plan_file), mesh_path=str(mesh) if mesh else None, record=record is not None,
+                           snapshot=snapshot is not None, export_scene=str(export_scene) if export_scene else None)
+    if json_out:
+        run = run_validation(plan_d, index, cfg, opts)
+    else:
+        from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+        with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                      transient=True) as bar:
+            task = bar.add_task("validate: preparing (CoACD hulls)")
+            run = run_validation(plan_d, index, cfg, opts,
+                                 progress=lambda name: bar.update(task, description=f"validate: {name}"))
+    rep = run.report.to_json()
+    write_json(output, rep)
+    if record is not None and run.log is not None:
+        from .viz import record_validation
+
+        record_validation(record, run.log, rep)
+    if snapshot is not None and run.images:
+        from .sim.render import side_by_side, write_png
+
+        write_png(snapshot, side_by_side([im for _, im in run.images]))
+    if json_out:
+        typer.echo(dumps(rep))
+    else:
+        typer.echo(validation_summary(rep))
+        extra = [str(output)] + [str(p) for p in (record, snapshot) if p is not None]
+        if export_scene is not None:
+            extra.append(str(export_scene))
+        typer.echo(f"  written: {', '.join(extra)}")
+    if strict and not rep["passed"]:
+        raise typer.Exit(1)
+
 def main() -> None:
     app()
 

@@ -241,9 +241,13 @@ def validate_plan(plan: dict, index: int, cfg, options: ValidateOptions | None =
     return run_validation(plan, index, cfg, options or ValidateOptions()).report
 
 
-def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None = None) -> ValidationRun:
-    """Everything ``validate`` does; also the log (``options.record``) and pictures (``options.snapshot``)."""
+def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None = None, progress=None) -> ValidationRun:
+    """Everything ``validate`` does; also the log (``options.record``) and pictures (``options.snapshot``).
+
+    progress : optional callable(phase name) called as each phase starts (the CLI's progress bar).
+    """
     opt = options or ValidateOptions()
+    say = progress or (lambda name: None)
     wall0 = time.perf_counter()
     prep = prepare(plan, index, cfg, opt.mesh_path, opt.use_cache)
     deb, v, ag = prep.debris, cfg["validate"], cfg["agents"]
@@ -288,6 +292,7 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
 
     try:
         # 1. approach
+        say("approach")
         ps = sim.run_phase("approach", float(v["approach_time"]), "approach", stop_when_touched=True,
                            approach=(0.75 * float(v["approach_time"]), float(ag["standoff"]), fmin))
         if log is not None:
@@ -304,6 +309,7 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
         pre = float(v["preload"])
         T_sq = float(v["squeeze_time"])
         ramp = lambda t: fmin + (pre - fmin) * min(np.ceil(5 * t / max(0.5 * T_sq, 1e-9)) / 5, 1.0)  # noqa: E731
+        say("squeeze")
         ps = sim.run_phase("squeeze", T_sq, "hold", f_min=ramp)
         if log is not None:
             log.span("squeeze", ps.t0, ps.t1)
@@ -325,10 +331,15 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
                 cw_ = float(v["coast_window"])
                 cp = float(v["coast_preload"])
                 sim.recentre()
+                say("coast")
                 pc = sim.run_phase("coast", cw_, "hold", f_min=cp, rehold=True)
                 if log is not None:
                     log.span("coast", pc.t0, pc.t1)
-                rate = pc.thrust_impulse / max(cw_, 1e-9)
+                # station-keeping rate over the settled second half of the window
+                tis = np.asarray(pc.thrust_impulse_series) if pc.thrust_impulse_series else np.zeros((1, n))
+                half = len(tis) // 2
+                span = (len(tis) - half) * sim.K * sim.dt
+                rate = (pc.thrust_impulse - tis[half]) / span if span > 0 else pc.thrust_impulse / max(cw_, 1e-9)
                 cprop = rate * hm.transfer_time / (isp * G0)
                 prop += cprop
                 slip = np.asarray(pc.slip) if pc.slip else np.zeros((1, n))
@@ -350,6 +361,7 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
             if T_tot > lim["max_burn_time"] and W_cfg <= 0:
                 W = min(W, lim["max_burn_time"])
             sim.recentre()
+            say(name)
             R_ref = sim.d.xmat[scene.debris_body].reshape(3, 3).copy()
             ps = sim.run_phase(name, W, "hold", accel=_ramp(a_burn, t_r, T_tot), f_min=fmin, R_ref=R_ref,
                                thrusting=True, rehold=True)
@@ -371,6 +383,7 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
                     for sgn in (1.0, -1.0):
                         e = np.zeros(3)
                         e[ax] = sgn
+                        say(f"disturbance {kind} {'+' if sgn > 0 else '-'}{'xyz'[ax]}")
                         sim.restore(snapshot_state)
                         mag = F0 if kind == "force" else F0 * lever
                         sim.dist_wrench = np.concatenate([mag * e, np.zeros(3)]) if kind == "force" else \
