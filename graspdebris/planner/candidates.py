@@ -86,7 +86,8 @@ def generate_candidates(debris, cfg, rng: np.random.Generator, count: int | None
     keep_outs = parse_keep_outs(cfg["planner"].get("keep_out", []), debris)
     n = int(count if count is not None else cfg["planner"]["candidates"])
     s = sample_surface_poisson(debris.mesh, n, rng)
-    reasons = contact_reasons(debris, s.points, s.normals, cfg["agents"], keep_outs)
+    reasons = contact_reasons(debris, s.points, s.normals, cfg["agents"], keep_outs, s.faces,
+                              bool(cfg["debris"].get("allow_thin", False)))
     return build_candidate_set(debris, s.points, s.normals, reasons, cfg["agents"], s.radius, keep_outs)
 
 
@@ -114,11 +115,12 @@ def refine_candidates(debris, cfg, cands: CandidateSet, formations, level: int,
     fresh = d > 0.2 * R / len(fractions)
     if not np.any(fresh):
         return None
-    pts, nrm = pts[fresh], nrm[fresh]
+    pts, nrm, tri = pts[fresh], nrm[fresh], np.asarray(tri)[fresh]
     _, first = np.unique(np.round(pts / (0.2 * R / len(fractions))).astype(np.int64), axis=0, return_index=True)
     keep = np.sort(first)
-    pts, nrm = pts[keep], nrm[keep]
-    reasons = contact_reasons(debris, pts, nrm, cfg["agents"], cands.keep_outs)
+    pts, nrm, tri = pts[keep], nrm[keep], tri[keep]
+    reasons = contact_reasons(debris, pts, nrm, cfg["agents"], cands.keep_outs, tri,
+                              bool(cfg["debris"].get("allow_thin", False)))
     return build_candidate_set(
         debris,
         np.vstack([cands.positions, pts]),

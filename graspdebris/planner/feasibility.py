@@ -5,6 +5,8 @@ that touches the surface at the contact. A contact is feasible when (checks in t
 the first failing one is its reason):
 
 * ``keep_out``: the contact point is outside every ``[planner] keep_out`` zone;
+* ``thin``: the contact's face is not on a thin part (``Debris.thin_faces``: solar wings,
+  antennas) unless ``[debris] allow_thin``;
 * ``flatness``: every face under the pad (ring points at half and full pad radius projected
   onto the surface) is within ``[agents] max_pad_angle_deg`` of the contact normal;
 * ``overhang``: no ring point is farther from the surface than pad_radius x tan(max angle)
@@ -28,9 +30,10 @@ import numpy as np
 from ..errors import ConfigError
 from ..geometry.clearance import corridor_clearance, pad_support, sphere_clearance
 
-REASONS = ("keep_out", "flatness", "overhang", "body", "corridor")
+REASONS = ("keep_out", "thin", "flatness", "overhang", "body", "corridor")
 REASON_TEXT = {
     "keep_out": "inside a keep-out zone",
+    "thin": "on a thin part ([debris] allow_thin = false)",
     "flatness": "surface under the pad not flat enough",
     "overhang": "pad overhangs an edge",
     "body": "agent body does not fit (concavity or narrow part)",
@@ -117,10 +120,12 @@ def parse_keep_outs(items, debris=None) -> tuple[KeepOut, ...]:
     return tuple(out)
 
 
-def contact_reasons(debris, positions, normals, agents_cfg: dict, keep_outs=()) -> np.ndarray:
+def contact_reasons(debris, positions, normals, agents_cfg: dict, keep_outs=(), faces=None,
+                    allow_thin: bool = True) -> np.ndarray:
     """Why each contact is infeasible ("" when feasible; names in ``REASONS``).
 
-    positions, normals : (c, 3) mesh axes (normals outward) -> (c,) str array.
+    positions, normals : (c, 3) mesh axes (normals outward); faces : (c,) face index of each
+    contact (for the thin-part test; None skips it) -> (c,) str array.
     """
     p = np.asarray(positions, dtype=float).reshape(-1, 3)
     n = np.asarray(normals, dtype=float).reshape(-1, 3)
@@ -135,6 +140,10 @@ def contact_reasons(debris, positions, normals, agents_cfg: dict, keep_outs=()) 
     for z in keep_outs:
         blocked |= z.contains(pb)
     reasons[blocked] = "keep_out"
+    thin = getattr(debris, "thin_faces", None)
+    if faces is not None and thin is not None and not allow_thin:
+        on_thin = np.asarray(thin, dtype=bool)[np.asarray(faces, dtype=int)]
+        reasons[(reasons == "") & on_thin] = "thin"
     todo = np.where(reasons == "")[0]
     pad = float(agents_cfg["pad_radius"])
     max_ang = float(agents_cfg["max_pad_angle_deg"])

@@ -38,6 +38,7 @@ from ..task import debris_task
 
 REASON_COLORS = {
     "keep_out": (220, 40, 40),
+    "thin": (120, 70, 30),
     "flatness": (255, 150, 0),
     "overhang": (230, 220, 40),
     "body": (160, 60, 200),
