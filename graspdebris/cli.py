@@ -267,14 +267,16 @@ def plan(
     cfg = _config(config, ov, base=base)
     debris = load_debris(mesh, cfg, units_v, scale_v)
     _warn(debris.warnings)
-    if json_out:
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    if json_out or not console.is_terminal:  # a bar only on a terminal, never with --json
         result = plan_formations(debris, cfg, auto_agents=n_agents is None, allow_open=allow_open)
     else:
-        from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
         with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                      console=Console(stderr=True), transient=True) as bar:
+                      console=console, transient=True) as bar:
             tasks: dict = {}
 
             def progress(stage: str, done: int, total: int) -> None:

@@ -42,7 +42,7 @@ def _rejections_text(cands: CandidateSet, agents_cfg: dict) -> str:
     return (
         f"{', '.join(parts)} (pad radius {agents_cfg['pad_radius']:g} m, body radius "
         f"{agents_cfg['body_radius']:g} m, max pad angle {agents_cfg['max_pad_angle_deg']:g} deg, "
-        f"{len(cands.keep_outs)} keep-out zones)"
+        f"keep-out zones: {len(cands.keep_outs)})"
     )
 
 
