@@ -9,16 +9,36 @@ Per agent i (world frame unless named ``*_b``, debris body frame):
   point (where it touched down, debris frame); saturated at ``[agents] max_thrust``.
 The contact forces come from :class:`Allocator`: the debris wrench (mass x commanded
 acceleration, and a PD torque on the debris attitude) shared by the minimal-internal-force
-LP of ``graspdebris.grasp.forces.allocate_forces``, re-solved only when the wrench moves
-away from the last solution; in between, a precomputed linear map (the pseudo-inverse of
-the grasp map) carries the small corrections.
+LP (the same problem as ``graspdebris.grasp.forces.allocate_forces``, with the thrust ball
+replaced by 26 planes and the matrices built once), re-solved only when the linear map leaves
+the cones or the thrust limits; in between, the precomputed linear map (the pseudo-inverse of
+the grasp map) carries the corrections.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..grasp.forces import allocate_forces
+from scipy.optimize import linprog
+
+from ..grasp.contacts import cone_edges
+
+
+def _thrust_dirs() -> np.ndarray:
+    """26 unit directions (cube faces, edges, corners): u . T <= t for all u bounds |T| <= ~1.12 t."""
+    g = np.array([[a, b, c] for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)],
+                 float)
+    return g / np.linalg.norm(g, axis=1, keepdims=True)
+
+
+_DIRS = _thrust_dirs()
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (..., 3) arrays (faster than numpy.cross for small arrays)."""
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
 
 
 def _vee_err(Rt: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -59,11 +79,14 @@ class Allocator:
     def _in_cones(self, f: np.ndarray, f_min: float) -> bool:
         fn = np.einsum("nd,nd->n", f, self.d)
         ft = np.linalg.norm(f - fn[:, None] * self.d, axis=1)
-        return bool(np.all(fn >= 0.5 * f_min - 1e-9) and np.all(ft <= self.margin * self.mu * fn + 1e-9))
+        # the LP sits on the margin cone; its linear corrections may use half the remaining slack
+        loose = 0.5 * (1.0 + self.margin) * self.mu
+        return bool(np.all(fn >= 0.5 * f_min - 1e-9) and np.all(ft <= loose * fn + 1e-9))
 
     def _fits(self, f: np.ndarray, agent_accel) -> bool:
         af = 0.0 if agent_accel is None else self.agent_mass * np.asarray(agent_accel, float)
-        return bool(np.all(np.linalg.norm(f + af, axis=1) <= self.max_thrust))
+        # the LP's thrust planes, with 5% of slack for the linear corrections (the LP keeps headroom)
+        return bool(np.all((f + af) @ _DIRS.T <= 1.05 * self.max_thrust))
 
     def project(self, f: np.ndarray, f_min: float) -> np.ndarray:
         """Each force moved into its (margin) cone with normal >= f_min: what an agent can push."""
@@ -92,9 +115,8 @@ class Allocator:
         if self._last is not None and self._since < self.min_interval:
             return self.project(self._fallback(w), f_min), True
         self._since = 0
-        af = None if agent_accel is None else self.agent_mass * np.asarray(agent_accel, float)
-        f = allocate_forces(self.p, self.nrm, self.mu, self.edges, force, torque, self.margin, f_min,
-                            af, self.max_thrust)
+        af = np.zeros(3) if agent_accel is None else self.agent_mass * np.asarray(agent_accel, float)
+        f = self._solve(w, f_min, af)
         self.solves += 1
         if f is None:
             self.infeasible += 1
@@ -103,6 +125,34 @@ class Allocator:
         self._last = (w, f_min, f, wn)
         self._bad = None
         return f, True
+
+    def _build(self) -> None:
+        """Static LP matrices: edge multipliers lam (n*k) >= 0; sum of wrenches = w; normal >= f_min;
+        u . (f_i + agent force) <= max thrust for 26 directions u (minimal total normal force)."""
+        n = len(self.p)
+        E = cone_edges(self.d, self.margin * self.mu, self.edges) if self.mu > 0 else self.d[:, None, :]
+        k = E.shape[1]
+        self.E = E
+        F = E.reshape(-1, 3).T
+        P = np.repeat(self.p, k, axis=0)
+        self.A_eq = np.vstack([F, cross(P, E.reshape(-1, 3)).T])
+        rows = [np.kron(np.eye(n), -np.ones((1, k)))]
+        th = np.zeros((n * len(_DIRS), n * k))
+        for i in range(n):
+            th[i * len(_DIRS) : (i + 1) * len(_DIRS), i * k : (i + 1) * k] = _DIRS @ E[i].T
+        rows.append(th)
+        self.A_ub = np.vstack(rows)
+        self.c = np.ones(n * k)
+
+    def _solve(self, w: np.ndarray, f_min: float, af: np.ndarray) -> np.ndarray | None:
+        if not hasattr(self, "A_eq"):
+            self._build()
+        n = len(self.p)
+        b_ub = np.concatenate([np.full(n, -f_min), np.tile(self.max_thrust - _DIRS @ af, n)])
+        res = linprog(self.c, A_ub=self.A_ub, b_ub=b_ub, A_eq=self.A_eq, b_eq=w, bounds=(0, None), method="highs")
+        if res.status != 0:
+            return None
+        return np.einsum("nk,nkd->nd", res.x.reshape(n, -1), self.E)
 
     def _fallback(self, w: np.ndarray) -> np.ndarray:
         if self._last is not None:

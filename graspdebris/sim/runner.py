@@ -17,7 +17,7 @@ import numpy as np
 
 from ..geometry.frames import rotation_angle_deg
 from ..orbit import cw_acceleration
-from .control import Allocator, Gains, agent_torques, debris_torque_cmd, hold_force, saturate, smooth_path
+from .control import Allocator, Gains, cross, agent_torques, debris_torque_cmd, hold_force, saturate, smooth_path
 from .scene import Scene
 from .simlog import LogBuffer
 
@@ -115,17 +115,21 @@ class FormationSim:
     # --- state ------------------------------------------------------------------------
     def state(self) -> dict:
         d, s = self.d, self.s
-        R_d = d.xmat[s.debris_body].reshape(3, 3).copy()
-        p_d = d.xpos[s.debris_body].copy()
-        v_d = d.qvel[s.debris_dof : s.debris_dof + 3].copy()
-        w_d = R_d @ d.qvel[s.debris_dof + 3 : s.debris_dof + 6]
-        p_a = d.xpos[s.agent_bodies].copy()
-        R_a = d.xmat[s.agent_bodies].reshape(-1, 3, 3).copy()
-        v_a = d.qvel[self.vi]
-        w_a = np.einsum("nij,nj->ni", R_a, d.qvel[self.wi])
-        c = p_a + R_a[:, :, 2] * s.layout.pad_offset
-        pad_b = (c - p_d) @ R_d
-        vrel = v_a + np.cross(w_a, c - p_a) - v_d - np.cross(w_d, c - p_d)
+        db = s.debris_body
+        R_d = d.xmat[db].reshape(3, 3).copy()
+        p_d = d.xpos[db].copy()
+        qv = d.qvel
+        v_d = qv[s.debris_dof : s.debris_dof + 3].copy()
+        w_d = R_d @ qv[s.debris_dof + 3 : s.debris_dof + 6]
+        p_a = d.xpos[s.agent_bodies]
+        R_a = d.xmat[s.agent_bodies].reshape(-1, 3, 3)
+        v_a = qv[self.vi]
+        w_a = np.einsum("nij,nj->ni", R_a, qv[self.wi])
+        arm = R_a[:, :, 2] * s.layout.pad_offset
+        c = p_a + arm
+        rel = c - p_d
+        pad_b = rel @ R_d
+        vrel = v_a + cross(w_a, arm) - v_d - cross(w_d[None], rel)
         return dict(R_d=R_d, p_d=p_d, v_d=v_d, w_d=w_d, p_a=p_a, R_a=R_a, v_a=v_a, w_a=w_a, c=c, pad_b=pad_b,
                     vrel=vrel)
 
@@ -194,8 +198,8 @@ class FormationSim:
         R_d, p_d = st["R_d"], st["p_d"]
         tgt_b = self.contact_b + self.normal_b * (self.pad_r + off)
         tgt_w = p_d + tgt_b @ R_d.T
-        vt_w = st["v_d"] + np.cross(st["w_d"], tgt_w - p_d) + (self.normal_b @ R_d.T) * doff
-        v_pad = st["v_a"] + np.cross(st["w_a"], st["c"] - st["p_a"])
+        vt_w = st["v_d"] + cross(st["w_d"], tgt_w - p_d) + (self.normal_b @ R_d.T) * doff
+        v_pad = st["v_a"] + cross(st["w_a"], st["c"] - st["p_a"])
         F = self.ma * (g.kp_app * (tgt_w - st["c"]) + g.kd_app * (vt_w - v_pad))
         hold = np.where(np.isfinite(self.hold_b), self.hold_b, st["pad_b"])
         Fh = hold_force(st["pad_b"], st["vrel"], hold, self.normal_b, R_d, self.ma, g)
@@ -292,18 +296,18 @@ class FormationSim:
                 # feedforward: cancel the torque of the pad's contact reaction about the agent's centre
                 lever = st["R_a"][:, :, 2] * (self.s.layout.pad_offset + self.pad_r)
                 f_c = T - self.ma * (a_stack_ff if mode != "approach" else zero3)
-                tq = tq + np.where(self.touched[:, None], np.cross(lever, f_c), 0.0)
+                tq = tq + np.where(self.touched[:, None], cross(lever, f_c), 0.0)
             self._apply(st, T, tq)
             self.last_thrust = T
             # measurements (state at the start of the tick)
-            if np.any(np.isfinite(self.hold_b)):
-                slip = np.linalg.norm(st["pad_b"] - self.hold_b, axis=1)
-            else:
-                slip = np.zeros(self.n)
-            ps.slip.append(np.nan_to_num(slip))
+            slip = np.linalg.norm(st["pad_b"] - self.hold_b, axis=1)
+            if mode == "approach":
+                slip = np.nan_to_num(slip)
+            ps.slip.append(slip)
             ps.times.append(tp)
             ps.rotation.append(rotation_angle_deg(st["R_d"] @ R_ref.T))
-            ps.formation_rotation.append(_kabsch_deg(self.hold_b, st["pad_b"]))
+            if observer:
+                ps.formation_rotation.append(_kabsch_deg(self.hold_b, st["pad_b"]))
             ps.impulse_series.append(self.impulse.copy())
             ps.thrust_impulse_series.append(ps.thrust_impulse.copy())
             ps.max_rate = max(ps.max_rate, float(np.linalg.norm(st["w_d"])))
@@ -314,7 +318,7 @@ class FormationSim:
                 # a contact flickering at sub-micron separations is not lost: the pad must also be
                 # PRESENCE_TOL out from its hold point along the normal
                 out = np.einsum("nd,nd->n", st["pad_b"] - self.hold_b, self.normal_b)
-                near = present | (np.nan_to_num(out, nan=np.inf) <= PRESENCE_TOL)
+                near = present | (out <= PRESENCE_TOL)
                 absent = np.where(near, 0, absent + 1)
                 newly = (absent >= loss_ticks) & ~lost_flag
                 for i in np.where(newly)[0]:
