@@ -10,8 +10,9 @@ Method (``orient_outward``):
    z-buffer from ``directions`` view directions spread over the sphere (``visibility``);
    each visible face votes "front" when its normal faces the viewer and "back" otherwise,
    weighted by the visible area. The part is flipped when back outweighs front. A part
-   nobody sees (inside others) falls back to the centroid rule: normals point away from the
-   part's centroid on (area-weighted) average.
+   nobody sees (inside others, or too small for a pixel) follows the nearest decided face
+   when that one is nearly parallel and close (pieces of one surface split by cracks), else
+   the centroid rule: normals point away from the part's centroid on (area-weighted) average.
 4. Face by face in open parts: a face seen only from behind (at least ``min_votes`` pixels,
    no pixel from the front) is flipped on its own. That repairs non-orientable parts and
    single sheets mounted against something, whose only reachable side is the visible one.
@@ -79,7 +80,8 @@ def surface_points(
 
     Returns points (P, 3), face index (P,), spacing s (m): rows are at most s apart and the
     points of a row at most s apart, so every point of a face is within about s of one
-    (slivers get few points: the count is ~ area / s^2 + perimeter / s per face).
+    (slivers get few points: the count is ~ area / s^2 + perimeter / s per face); a face
+    whose longest edge is shorter than s has its centroid only.
     ``spacing`` is the finest asked for, made coarser until P <= ~max_points + F.
     Deterministic.
     """
@@ -93,27 +95,27 @@ def surface_points(
     a, b, c = t[:, 0], t[:, 1], t[:, 2]
     base = np.linalg.norm(b - a, axis=1)
     height = 2.0 * mesh.area_faces / np.maximum(base, 1e-300)
-    budget = max(max_points - nf, nf)
+    budget = max(max_points - nf, 3 * nf)  # big meshes: about 4 points per face
     total = float(mesh.area_faces.sum())
-    s = max(np.sqrt(total / budget), 1e-12) if spacing is None else float(spacing)
+    s = max(np.sqrt(0.5 * total / budget), 1e-12) if spacing is None else float(spacing)
 
     def counts(s):
-        rows = np.ceil(height / s).astype(np.int64) + 1  # rows j = 0..rows-1 at tau = j/(rows-1)
-        return rows, rows * (np.ceil(base / s).astype(np.int64) + 1)
+        # faces shorter than s keep only their centroid; rows j = 0..rows-1 at tau = j/(rows-1)
+        rows = np.where(base > s, np.ceil(height / s).astype(np.int64) + 1, 0)
+        fr = np.repeat(np.arange(nf), rows)
+        j = np.arange(len(fr)) - np.repeat(np.cumsum(rows) - rows, rows)
+        tau = np.where(rows[fr] > 1, j / np.maximum(rows[fr] - 1, 1), 0.0)
+        npts = np.ceil(base[fr] * (1.0 - tau) / s - 1e-9).astype(np.int64) + 1
+        return rows, fr, tau, npts
 
     for _ in range(80):
-        rows, upper = counts(s)
-        if int(upper.sum()) <= budget + nf:
+        rows, fr, tau, npts = counts(s)
+        if int(npts.sum()) <= budget:
             break
-        s *= 1.2
-    rows, _ = counts(s)
-    # (face, row) pairs
-    fr = np.repeat(np.arange(nf), rows)
-    j = np.arange(len(fr)) - np.repeat(np.cumsum(rows) - rows, rows)
-    tau = np.where(rows[fr] > 1, j / np.maximum(rows[fr] - 1, 1), 0.0)
+        s *= 1.15
+    # (face, row) pairs, then (face, row, point) triples
     p0 = a[fr] + tau[:, None] * (c[fr] - a[fr])
     p1 = b[fr] + tau[:, None] * (c[fr] - b[fr])
-    npts = np.ceil(base[fr] * (1.0 - tau) / s).astype(np.int64) + 1
     # (face, row, point) triples
     rp = np.repeat(np.arange(len(fr)), npts)
     k = np.arange(len(rp)) - np.repeat(np.cumsum(npts) - npts, npts)
@@ -156,7 +158,8 @@ def visibility(
         iv = np.floor(rel @ v / pixel).astype(np.int64)
         depth = rel @ d
         key = (iu - iu.min()) * (int(iv.max() - iv.min()) + 1) + (iv - iv.min())
-        order = np.lexsort((depth, key))
+        span = float(depth.max() - depth.min()) * 1.001 + 1e-300
+        order = np.argsort(key + (depth - depth.min()) / span, kind="stable")
         ks = key[order]
         first = order[np.concatenate([[True], ks[1:] != ks[:-1]])]
         f = fid[first]
@@ -175,6 +178,85 @@ def face_parts(mesh: trimesh.Trimesh) -> np.ndarray:
     return trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(mesh.faces))
 
 
+def _edge_direction(faces: np.ndarray, fi: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """(n,) bool: does face ``fi`` traverse edge ``e`` (n, 2) as e[0] -> e[1]?"""
+    f = faces[fi]
+    pos0 = np.argmax(f == e[:, :1], axis=1)
+    return f[np.arange(len(f)), (pos0 + 1) % 3] == e[:, 1]
+
+
+def consistent_winding(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(F, 3) column order per face that makes the winding consistent inside every part.
+
+    Neighbours across a shared (manifold) edge must traverse it in opposite directions.
+    A breadth-first tree over the face adjacency (one virtual root joined to every part)
+    fixes each face's flip relative to its parent: flip = parent's flip XOR (the pair is
+    inconsistent). Returns index rows [0, 1, 2] or [2, 1, 0] for ``faces[np.arange(F)[:, None], rows]``.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+    faces = np.asarray(mesh.faces)
+    nf = len(faces)
+    fa = np.asarray(mesh.face_adjacency)
+    fe = np.asarray(mesh.face_adjacency_edges)
+    rows = np.tile(np.arange(3), (nf, 1))
+    if len(fa) == 0:
+        return rows
+    inc = _edge_direction(faces, fa[:, 0], fe) == _edge_direction(faces, fa[:, 1], fe)
+    ncomp, lab = connected_components(
+        coo_matrix((np.ones(len(fa)), (fa[:, 0], fa[:, 1])), shape=(nf, nf)), directed=False
+    )
+    roots = np.unique(lab, return_index=True)[1]
+    # graph with a virtual root nf joined to one face of every part; weights 1 (consistent), 2
+    i = np.concatenate([fa[:, 0], fa[:, 1], np.full(len(roots), nf)])
+    j = np.concatenate([fa[:, 1], fa[:, 0], roots])
+    w = np.concatenate([1 + inc, 1 + inc, np.ones(len(roots))]).astype(float)
+    g = coo_matrix((w, (i, j)), shape=(nf + 1, nf + 1)).tocsr()
+    order, pred = breadth_first_order(g, nf, directed=True, return_predecessors=True)
+    order = order[1:]  # drop the virtual root
+    par = pred[order]
+    edge_w = np.asarray(g[par, order]).reshape(-1)
+    flip = np.zeros(nf + 1, dtype=bool)
+    step = edge_w == 2
+    # order is breadth-first: a parent is always set before its children
+    fl = flip.tolist()
+    for node, parent, s in zip(order.tolist(), par.tolist(), step.tolist()):
+        fl[node] = fl[parent] ^ s
+    flip = np.array(fl[:nf], dtype=bool)
+    rows[flip] = [2, 1, 0]
+    return rows
+
+
+def _inherit(
+    mesh: trimesh.Trimesh, labels: np.ndarray, hidden: np.ndarray, flip_part: np.ndarray, part_away: np.ndarray
+) -> np.ndarray:
+    """Flip decision for the ``hidden`` parts (nobody sees them): follow the nearest decided
+    face that is nearly parallel (pieces of one surface split by cracks), else the centroid
+    rule (``part_away`` < 0: the normals point inwards on average)."""
+    from scipy.spatial import cKDTree
+
+    area = mesh.area_faces
+    cen = mesh.triangles_center
+    nrm = mesh.face_normals * np.where(flip_part[labels], -1.0, 1.0)[:, None]
+    decided = ~hidden[labels]
+    out = part_away[hidden] < 0
+    if not decided.any():
+        return out
+    tree = cKDTree(cen[decided])
+    ask = np.nonzero(hidden[labels])[0]
+    dist, j = tree.query(cen[ask])
+    near = np.nonzero(decided)[0][j]
+    dot = np.einsum("ij,ij->i", mesh.face_normals[ask], nrm[near])
+    reach = 3.0 * np.sqrt(area[ask] + area[near]) + 1e-12
+    w = area[ask] * dot * ((dist <= reach) & (np.abs(dot) > 0.8))
+    vote = np.bincount(labels[ask], weights=w, minlength=len(flip_part))[hidden]
+    total = np.bincount(labels[ask], weights=area[ask], minlength=len(flip_part))[hidden]
+    sure = np.abs(vote) > 0.1 * total
+    out[sure] = vote[sure] < 0
+    return out
+
+
 def orient_outward(
     mesh: trimesh.Trimesh,
     directions: int = 26,
@@ -186,9 +268,8 @@ def orient_outward(
     work = trimesh.Trimesh(mesh.vertices.copy(), faces, process=False, validate=False)
     labels = face_parts(work)
     nparts = int(labels.max()) + 1 if len(labels) else 0
-    # 1. consistent winding per part (trimesh walks face adjacency breadth-first per component)
-    trimesh.repair.fix_winding(work)
-    faces = np.asarray(work.faces).copy()
+    # 1. consistent winding per part (breadth-first over shared edges)
+    faces = faces[np.arange(len(faces))[:, None], consistent_winding(work)]
     work = trimesh.Trimesh(work.vertices, faces, process=False, validate=False)
 
     # closed parts: every edge used exactly twice inside the part, consistently wound
@@ -205,12 +286,7 @@ def orient_outward(
     fa = work.face_adjacency
     if len(fa):
         # consistent neighbours traverse their shared edge in opposite directions
-        def directed(fi, e):
-            f = faces[fi]
-            pos0 = np.argmax(f == e[:, :1], axis=1)
-            return f[np.arange(len(f)), (pos0 + 1) % 3] == e[:, 1]
-
-        bad = directed(fa[:, 0], fe) == directed(fa[:, 1], fe)
+        bad = _edge_direction(faces, fa[:, 0], fe) == _edge_direction(faces, fa[:, 1], fe)
         np.logical_or.at(part_open, labels[fa[bad, 0]], True)
 
     # signed volume per part (divergence theorem): exact for closed parts
@@ -235,12 +311,12 @@ def orient_outward(
         ) / np.maximum(np.bincount(labels, weights=area, minlength=nparts), 1e-300)[:, None]
         away = np.einsum("ij,ij->i", work.face_normals, cen - part_c[labels]) * area
         part_away = np.bincount(labels, weights=away, minlength=nparts)
-        for p in np.nonzero(part_open)[0]:
-            if pf[p] + pb[p] > 0:
-                flip_part[p] = pb[p] > pf[p]
-            else:
-                unseen += 1
-                flip_part[p] = part_away[p] < 0
+        seen = (pf + pb > 0) | ~part_open
+        flip_part[part_open & seen] = (pb > pf)[part_open & seen]
+        hidden = part_open & ~seen
+        unseen = int(hidden.sum())
+        if unseen:
+            flip_part[hidden] = _inherit(work, labels, hidden, flip_part, part_away)
         # face by face: seen only from behind (after the part's flip)
         fflip = flip_part[labels]
         fr = np.where(fflip, vis.back_px, vis.front_px)
