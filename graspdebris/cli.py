@@ -393,6 +393,40 @@ def validate(
     if strict and not rep["passed"]:
         raise typer.Exit(1)
 
+
+def scenarios_table(rows: list[dict]) -> str:
+    """Readable table of ``Scenario.summary()`` rows."""
+    head = ("name", "debris", "agents", "mesh", "description")
+    body = []
+    for r in rows:
+        mass = r["mass_kg"]
+        debris = "-" if mass is None else (f"{mass / 1000:.3g} t" if mass >= 1000 else f"{mass:.3g} kg")
+        agents = f"{r['agents']} x {r['agent_max_thrust_n']:g} N, {r['agent_mass_kg']:g} kg"
+        mesh = Path(r["mesh"]).name + ("" if r["units"] == "m" else f" ({r['units']})")
+        body.append((r["name"] + (" *" if r["default"] else ""), debris, agents, mesh, r["description"]))
+    w = [max(len(x[i]) for x in [head] + body) for i in range(4)]
+    lines = ["  ".join(h.ljust(w[i]) if i < 4 else h for i, h in enumerate(row)).rstrip() for row in [head] + body]
+    lines.insert(1, "  ".join("-" * w[i] for i in range(4)) + "  " + "-" * 11)
+    lines.append("* default scenario (graspdebris demo); use one with --scenario NAME on plan, validate and demo")
+    return "\n".join(lines)
+
+
+@app.command()
+@_handle
+def scenarios(
+    json_out: bool = typer.Option(False, "--json", help="Print the scenarios as a JSON list on stdout."),
+):
+    """List the bundled scenarios (debris mesh, real mass and agents; use one with --scenario NAME)."""
+    from .io import dumps
+    from .scenarios import list_scenarios
+
+    rows = [sc.summary() for sc in list_scenarios()]
+    if json_out:
+        typer.echo(dumps(rows))
+    else:
+        typer.echo(scenarios_table(rows))
+
+
 def main() -> None:
     app()
 

@@ -1,4 +1,10 @@
-"""Bundled scenarios: a debris mesh under models/debris with its config under configs/."""
+"""Bundled scenarios: a debris mesh under models/debris with its config under configs/.
+
+``configs/scenarios.toml`` is the index: ``default = "name"`` and one table per scenario
+(``description``, ``mesh``, ``config``, ``units``, ``scale``). Each scenario's config holds the
+real numbers for scale (debris mass and size, agents, orbit, validation thresholds) and is
+merged over ``configs/default.toml`` like a user's ``--config``.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +12,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import UsageError
+from .errors import ConfigError, UsageError
 from .resources import data_dir
 
 
@@ -19,10 +25,54 @@ class Scenario:
     units: str
     scale: float
 
+    def raw_config(self) -> dict:
+        """The scenario's config file as a dict (the ``base`` of ``load_config``)."""
+        try:
+            with open(self.config, "rb") as f:
+                return tomllib.load(f)
+        except FileNotFoundError:
+            raise ConfigError(f"{self.config}: scenario {self.name!r} config file not found") from None
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"{self.config}: invalid TOML ({e})") from None
+
+    def load_config(self, path: str | Path | None = None, overrides: dict | None = None):
+        """Defaults <- the scenario's config <- ``path`` <- ``overrides`` (a Config)."""
+        from .config import load_config
+
+        return load_config(path, overrides=overrides, base=self.raw_config())
+
+    def summary(self) -> dict:
+        """JSON-able facts for ``graspdebris scenarios``: the config's key numbers."""
+        cfg = self.load_config()
+        d, a = cfg["debris"], cfg["agents"]
+        return {
+            "name": self.name,
+            "default": self.name == default_scenario_name(),
+            "description": self.description,
+            "mesh": str(self.mesh),
+            "config": str(self.config),
+            "units": self.units,
+            "scale": self.scale,
+            "mass_kg": d.get("mass"),
+            "size_m": d.get("size"),
+            "allow_thin": d.get("allow_thin"),
+            "agents": a["count"],
+            "agent_mass_kg": a["mass"],
+            "agent_max_thrust_n": a["max_thrust"],
+            "pad_radius_m": a["pad_radius"],
+            "orbit_radius_m": cfg["orbit"]["radius"],
+        }
+
 
 def _index() -> dict:
-    with open(data_dir("configs") / "scenarios.toml", "rb") as f:
-        return tomllib.load(f)
+    path = data_dir("configs") / "scenarios.toml"
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: scenario index not found") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: invalid TOML ({e})") from None
 
 
 def default_scenario_name() -> str:

@@ -1,0 +1,78 @@
+"""`graspdebris scenarios` and the bundled scenario configs (configs/scenarios.toml)."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+
+import pytest
+from typer.testing import CliRunner
+
+from graspdebris.cli import app
+from graspdebris.config import SCHEMA
+from graspdebris.errors import UsageError
+from graspdebris.scenarios import default_scenario_name, get_scenario, list_scenarios
+
+runner = CliRunner()
+NAMES = ["ldef", "rocket_body", "deep_space_1", "geo_box"]
+
+
+def test_index_lists_the_four_scenarios():
+    assert [s.name for s in list_scenarios()] == NAMES
+    assert default_scenario_name() == "ldef"
+    assert get_scenario().name == "ldef"
+    with pytest.raises(UsageError, match="unknown scenario 'nope'"):
+        get_scenario("nope")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_scenario_files_exist_and_configs_validate(name):
+    sc = get_scenario(name)
+    assert sc.mesh.is_file() and sc.config.is_file()
+    raw = tomllib.loads(sc.config.read_text())
+    for table, keys in raw.items():  # only known keys (plan --scenario merges it as the base)
+        assert table in SCHEMA
+        assert set(keys) <= set(SCHEMA[table])
+    cfg = sc.load_config()
+    for key in ("count", "mass", "max_thrust", "pad_radius"):
+        assert key in raw["agents"]
+    assert raw["debris"]["mass"] == cfg["debris"]["mass"] > 0
+    assert "orbit" in raw and "validate" in raw
+
+
+# real numbers for scale (sources in each config's comments)
+@pytest.mark.parametrize(
+    "name, mass, agents",
+    [("ldef", 9700.0, 4), ("rocket_body", 26500.0, 6), ("deep_space_1", 490.0, 4), ("geo_box", 2100.0, 4)],
+)
+def test_real_masses(name, mass, agents):
+    cfg = get_scenario(name).load_config()
+    assert cfg["debris"]["mass"] == mass
+    assert cfg["agents"]["count"] == agents
+
+
+def test_wings_kept_out_and_npp_scaled():
+    assert get_scenario("deep_space_1").load_config()["debris"]["allow_thin"] is False
+    geo = get_scenario("geo_box")
+    assert geo.units == "mm"
+    assert geo.load_config()["debris"]["size"] == 9.0
+
+
+def test_scenarios_table():
+    r = runner.invoke(app, ["scenarios"])
+    assert r.exit_code == 0, r.output
+    lines = r.output.splitlines()
+    assert lines[0].split()[:4] == ["name", "debris", "agents", "mesh"]
+    assert any(line.startswith("ldef *") and "9.7 t" in line and "4 x 22 N" in line for line in lines)
+    assert any(line.startswith("rocket_body") and "26.5 t" in line for line in lines)
+    assert any("nasa_NPP_16.stl (mm)" in line for line in lines)
+
+
+def test_scenarios_json():
+    r = runner.invoke(app, ["scenarios", "--json"])
+    assert r.exit_code == 0
+    rows = json.loads(r.stdout)
+    assert [x["name"] for x in rows] == NAMES
+    assert [x["default"] for x in rows] == [True, False, False, False]
+    ds1 = rows[2]
+    assert ds1["mass_kg"] == 490.0 and ds1["agent_max_thrust_n"] == 10.0 and ds1["allow_thin"] is False
