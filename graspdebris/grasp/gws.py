@@ -21,6 +21,7 @@ from scipy.spatial import ConvexHull, QhullError
 DIM = 6
 CLOSURE_TOL = 1e-9
 _REL_TOL = 1e-11  # support-vs-facet tightness, relative to the wrench scale
+_SHRINK = 1e-10  # random inward shrink of inner-hull points (general position for qhull)
 
 
 def safe_hull(points: np.ndarray) -> ConvexHull | None:
@@ -84,6 +85,7 @@ class PolytopeResult:
     hull: ConvexHull | None  # the final inner hull (its nearest facet is on the true boundary)
     points: np.ndarray
     iterations: int
+    exact: bool = True  # False only if the iteration cap hit: distance is then a lower bound
 
 
 def _fibonacci_dirs(q: int, dim: int, rng_seed: int = 0) -> np.ndarray:
@@ -92,67 +94,200 @@ def _fibonacci_dirs(q: int, dim: int, rng_seed: int = 0) -> np.ndarray:
     return U / np.linalg.norm(U, axis=1, keepdims=True)
 
 
+class _InnerHull:
+    """Incremental qhull of a growing set of support points (never raises QhullError).
+
+    On a qhull precision/topology error (the point sets of Minkowski sums are highly
+    degenerate) the hull is rebuilt from all points with the next option set (wide merges
+    allowed, exact merges, then joggled). The equations only ever serve as lower bounds
+    (an inner hull) and as directions to query the support function, so a rebuilt or
+    joggled hull keeps the certificate valid.
+    """
+
+    _OPTIONS = ("Q12", "Qx Q12", "Q12 Q3 Q5")
+
+    def __init__(self, points: np.ndarray, shrink: float = 0.0, seed: int = 0):
+        self._shrink = shrink
+        self._rng = np.random.default_rng(seed)
+        pts = np.asarray(points, dtype=float)
+        self._keys = {p.tobytes() for p in pts}
+        self.exact_points = pts  # unshrunk, row for row with ``points``
+        self.points = self._perturb(pts)
+        self.hull: ConvexHull | None = None
+        self.incremental = False
+        self._build()
+
+    def _perturb(self, pts: np.ndarray) -> np.ndarray:
+        """Shrink each point towards the origin by a random factor in [1 - shrink, 1]: the
+        points stay in P (0 is in P, P convex), and leave the coplanar positions that make
+        qhull merge facets."""
+        if self._shrink <= 0:
+            return pts
+        return pts * (1.0 - self._shrink * self._rng.random((len(pts), 1)))
+
+    def _build(self, start: int = 0) -> None:
+        self.close()
+        self.hull = None
+        if len(self.points) <= self.points.shape[1]:
+            return
+        for opt in self._OPTIONS[start:]:
+            try:
+                self.hull = ConvexHull(self.points, incremental=True, qhull_options=opt)
+                self.incremental = True
+                return
+            except (QhullError, ValueError):
+                continue
+        self.incremental = False
+        try:
+            self.hull = ConvexHull(self.points, qhull_options="QJ")
+        except (QhullError, ValueError):
+            self.hull = None
+
+    def add(self, new: np.ndarray) -> int:
+        """Add the points not yet in the set; returns how many were new."""
+        fresh = []
+        for p in np.asarray(new, dtype=float):
+            key = p.tobytes()
+            if key not in self._keys:
+                self._keys.add(key)
+                fresh.append(p)
+        if not fresh:
+            return 0
+        fresh = np.array(fresh)
+        self.exact_points = np.vstack([self.exact_points, fresh])
+        self.points = np.vstack([self.points, self._perturb(fresh)])
+        if self.hull is not None and self.incremental:
+            try:
+                self.hull.add_points(fresh)
+                return len(fresh)
+            except (QhullError, ValueError):
+                pass
+        self._build()
+        return len(fresh)
+
+    def close(self) -> None:
+        if self.hull is not None and self.incremental:
+            try:
+                self.hull.close()
+            except Exception:  # a hull left broken by a qhull error
+                pass
+        self.incremental = False
+
+
+def _refit(support, inner: "_InnerHull", facets: np.ndarray, tol: float) -> float:
+    """Upper bounds from the exact (unshrunk) hyperplanes of the nearest facets: min over
+    them of h(n) with n the unit normal through the facet's unshrunk vertices (inf if none
+    is well defined). On a facet of P this is its exact offset."""
+    best = np.inf
+    simp = inner.hull.simplices[facets]
+    for s in simp:
+        X = inner.exact_points[s]  # (d, d)
+        try:
+            n = np.linalg.solve(X, np.ones(len(s)))  # n . x = 1 on the facet
+        except np.linalg.LinAlgError:
+            continue
+        norm = float(np.linalg.norm(n))
+        if not np.isfinite(norm) or norm <= 0:
+            continue
+        u = n / norm
+        h, _ = support(u[None, :])
+        if h[0] > tol:
+            best = min(best, float(h[0]))
+    return best
+
+
 def expanding_polytope(
     support: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
     init_points: np.ndarray,
     scale: float,
     full: bool = False,
-    max_iterations: int = 400,
-    batch: int = 64,
+    max_iterations: int = 2000,
+    batch: int = 8,
 ) -> PolytopeResult:
-    """Grow an inner hull of a convex polytope P from its support function.
+    """Exact distance from the origin to the boundary of a convex polytope P given by its
+    support function (an expanding-polytope / EPA iteration in R^d).
 
-    support(U (q, d)) -> (h (q,), argmax points (q, d)); init_points (p, d) lie in P.
-    Returns the exact distance from the origin to the boundary of P (0 if the origin is not
-    strictly inside). With ``full=True`` iterate until every facet is tight (the hull is P).
+    support(U (q, d)) -> (h (q,), argmax points (q, d)); init_points (p, d) lie in P (used
+    only if the support points along the +-axes do not span R^d).
+
+    Certificate: the inner hull H = conv(support points) lies in P (each point is shrunk
+    towards the origin by a random factor in [1 - 1e-10, 1], which keeps it in P and puts
+    the points in general position for qhull, and costs at most that relative factor on
+    the bound), so its nearest facet offset L is a lower bound on the distance; every
+    support value h(u), |u| = 1, is an upper bound U. Each step queries h along the normals
+    of the ``batch`` nearest distinct facets of H below U and adds the support points
+    beyond their facets (incremental qhull). It stops when L >= U (1 - 4e-10) - tol, at the
+    latest when the nearest facet of H lies on a facet of P, and returns U (an exact support
+    value; the distance is within 4e-10 relative of it). 0 when P has a supporting
+    half-space through (or beyond) the origin. ``full=True`` iterates until every facet is
+    tight (H = P up to the shrink).
     """
     dim = init_points.shape[1]
-    tol = _REL_TOL * max(scale, 1e-300)
+    tol = 1e-3 * _REL_TOL * max(scale, 1e-300)  # float64 round-off of support values
+
+    def slack(v):
+        return 4.0 * _SHRINK * np.abs(v) + tol
+
     axes = np.vstack([np.eye(dim), -np.eye(dim)])
-    _, ax_pts = support(axes)
-    pts = np.unique(np.vstack([init_points, ax_pts]).round(15), axis=0)
-    hull = None
-    for it in range(1, max_iterations + 1):
-        hull = safe_hull(pts)
-        if hull is None:
-            # not full-dimensional yet: add support points along random directions
-            U = _fibonacci_dirs(4 * dim, dim, it)
-            h, sp = support(U)
-            if np.all(h <= tol):  # the whole set sits in a half-space through the origin
-                return PolytopeResult(0.0, None, pts, it)
-            new = np.vstack([pts, sp])
-            if len(np.unique(new.round(14), axis=0)) == len(np.unique(pts.round(14), axis=0)):
-                return PolytopeResult(0.0, None, pts, it)
-            pts = np.unique(new.round(15), axis=0)
-            continue
-        normals = hull.equations[:, :-1]
-        offsets = -hull.equations[:, -1]  # n . x <= offset inside
-        outside = offsets <= tol
-        if np.any(outside):
-            # origin on or outside the inner hull: is it outside P itself?
-            idx = np.where(outside)[0]
-            idx = idx[np.argsort(offsets[idx])][:batch]
-            h, sp = support(normals[idx])
+    h_ax, ax_pts = support(axes)
+    if np.any(h_ax <= tol):  # a coordinate half-space through the origin contains P
+        return PolytopeResult(0.0, None, ax_pts, 0)
+    upper = float(np.min(h_ax))
+    inner = _InnerHull(np.unique(ax_pts, axis=0), shrink=_SHRINK)
+    it = 0
+    try:
+        while inner.hull is None:  # the axis support points do not span R^d yet
+            it += 1
+            h, sp = support(_fibonacci_dirs(4 * dim, dim, it))
             if np.any(h <= tol):
-                return PolytopeResult(0.0, hull, pts, it)
-            grow = h > offsets[idx] + tol
+                return PolytopeResult(0.0, None, inner.points, it)
+            upper = min(upper, float(np.min(h)))
+            added = inner.add(np.vstack([sp, init_points]) if it == 1 else sp)
+            if it > 20 or (added == 0 and it > 2):
+                return PolytopeResult(0.0, None, inner.points, it)
+        stalls = 0
+        while it < max_iterations:
+            it += 1
+            hull = inner.hull
+            eq = hull.equations
+            offsets = -eq[:, -1]  # n . x <= offset inside
+            order = np.argsort(offsets)
+            lower = float(offsets[order[0]])
+            if not full and lower >= upper - slack(upper):
+                upper = min(upper, _refit(support, inner, order[:8], tol))
+                return PolytopeResult(upper if upper > tol else 0.0, hull, inner.points, it)
+            if full:
+                idx = order
+            else:
+                # distinct hyperplanes below the upper bound, nearest first (one facet of P
+                # may come as several simplices)
+                k = max(1, int(np.searchsorted(offsets[order], upper - slack(upper))))
+                cand = order[: min(k, max(64 * batch, 4096))]
+                _, first = np.unique(np.round(eq[cand] * 1e9), axis=0, return_index=True)
+                idx = cand[np.sort(first)[:batch]]
+            h, sp = support(eq[idx, :-1])
+            if np.any(h <= tol):  # P lies in a half-space n . x <= ~0: origin not inside
+                return PolytopeResult(0.0, hull, inner.points, it)
+            upper = min(upper, float(np.min(h)))
+            grow = h - offsets[idx] > slack(h)
             if not np.any(grow):
-                return PolytopeResult(0.0, hull, pts, it)
-            pts = np.vstack([pts[hull.vertices], sp[grow]])
-            continue
-        order = np.argsort(offsets)
-        idx = order if full else order[:batch]
-        h, sp = support(normals[idx])
-        gap = h - offsets[idx]
-        grow = gap > tol
-        if not full and not grow[0]:
-            return PolytopeResult(float(offsets[order[0]]), hull, pts, it)
-        if not np.any(grow):
-            return PolytopeResult(float(offsets[order[0]]), hull, pts, it)
-        pts = np.vstack([pts[hull.vertices], sp[grow]])
-    # iteration cap: the nearest facet's distance is a certified lower bound
-    d = float(np.min(-hull.equations[:, -1])) if hull is not None else 0.0
-    return PolytopeResult(max(d, 0.0), hull, pts, max_iterations)
+                if full:
+                    return PolytopeResult(lower if lower > tol else 0.0, hull, inner.points, it)
+                continue  # these facets are tight: the upper bound came down to them
+            if inner.add(sp[grow]) == 0:
+                # known points beyond a facet: a qhull precision artefact; rebuild with the
+                # next option set, and give the certified lower bound if it persists
+                stalls += 1
+                if stalls > 2:
+                    return PolytopeResult(lower if lower > tol else 0.0, hull, inner.points, it, exact=False)
+                inner._build(start=stalls)
+            if inner.hull is None:
+                return PolytopeResult(0.0, None, inner.points, it)
+        hull = inner.hull
+        d = float(np.min(-hull.equations[:, -1]))
+        return PolytopeResult(d if d > tol else 0.0, hull, inner.points, max_iterations, exact=False)
+    finally:
+        inner.close()
 
 
 def linf_polytope(W: np.ndarray, full: bool = False) -> PolytopeResult:

@@ -22,8 +22,10 @@ from .gws import (
     safe_hull,
     transformed_linf_polytope,
 )
+from .linf_volume import linf_volume
 
 LINF_VOLUME_MAX_CONTACTS = 4
+LINF_EXPLICIT_MAX_POINTS = 20000
 
 
 def _sqrtm_spd(Q: np.ndarray) -> np.ndarray:
@@ -66,9 +68,24 @@ def volume_l1(W: np.ndarray) -> float:
 
 
 def volume_linf(W: np.ndarray) -> float | None:
-    """Exact Linf GWS volume for n <= LINF_VOLUME_MAX_CONTACTS contacts, else None."""
+    """Exact Linf GWS volume for n <= LINF_VOLUME_MAX_CONTACTS contacts, else None.
+
+    Hard and frictionless contacts: a regular mixed subdivision (``linf_volume``, well
+    under a second for 4 x 8). Soft contacts (summands of 4 dimensions): the explicit
+    Minkowski hull while it has at most ``LINF_EXPLICIT_MAX_POINTS`` points, else None.
+    """
     if W.shape[0] > LINF_VOLUME_MAX_CONTACTS:
         return None
+    v = linf_volume(W)
+    if v is not None:
+        return v
+    if (W.shape[1] + 1) ** W.shape[0] > LINF_EXPLICIT_MAX_POINTS:
+        return None
+    return volume_linf_explicit(W)
+
+
+def volume_linf_explicit(W: np.ndarray) -> float:
+    """Reference: volume of the explicit Minkowski-sum hull ((k+1)^n points)."""
     h = safe_hull(linf_explicit_points(W))
     return float(h.volume) if h is not None else 0.0
 
