@@ -15,7 +15,7 @@ from typing import Optional
 
 import typer
 
-from .errors import GraspDebrisError, UsageError
+from .errors import FormationError, GraspDebrisError, UsageError
 
 app = typer.Typer(
     name="graspdebris",
@@ -154,7 +154,13 @@ def score(
     cfg = _config(config, _grasp_overrides(mu, edges), base=base)
     debris = load_debris(mesh, cfg, units_v, scale_v if not (plan and cfg.get("debris", "size")) else 1.0)
     _warn(debris.warnings)
-    pos, nrm, _ = project_contacts(debris, form.positions, form.normals)
+    if plan and plan.get("mesh_sha256") and plan["mesh_sha256"] != debris.sha256:
+        raise FormationError(f"{mesh}: not the plan's mesh (sha256 {debris.sha256[:12]}... vs the plan's "
+                             f"{str(plan['mesh_sha256'])[:12]}..., planned on {plan.get('mesh')})")
+    try:
+        pos, nrm, _ = project_contacts(debris, form.positions, form.normals)
+    except FormationError as e:
+        raise FormationError(f"{formation}: {e}") from None
     metrics = score_formation(debris, pos, nrm, cfg)
     if record is not None:
         from .viz import record_score

@@ -305,7 +305,7 @@ def load_config(
     dpath = default_config_path()
     raw = _read_toml(dpath) if base is None else merge_raw(_read_toml(dpath), base, "plan config")
     sources = [str(dpath)]
-    _validate(raw, str(dpath))
+    _validate(raw, str(dpath) if base is None else "plan config")
     if path is not None:
         raw = merge_raw(raw, _read_toml(Path(path)), str(path))
         sources.append(str(path))
