@@ -174,23 +174,44 @@ def perturb_contacts(mesh, positions, normals, offset) -> tuple[np.ndarray, np.n
 
 @dataclass(frozen=True, eq=False)
 class PerturbedCase:
-    """A plan as reality has it: ``plan`` (a copy, formation ``index`` moved), ``config``
-    (the plan's config with the true friction, debris mass and centre of mass), and
-    ``agents``: per-agent truths no config key holds (thrust scale, pointing, start delay)."""
+    """A plan as reality has it.
+
+    plan : a copy with formation ``index``'s contacts where the agents really land;
+    config : the resolved config the mission is flown with (the planned, nominal values:
+    the controller believes them); truth : what the physics has instead (``truth_json``).
+    """
 
     plan: dict
     index: int
     config: dict
-    agents: dict
+    truth: dict
+
+
+def truth_json(debris, cfg, sample: ErrorSample) -> dict:
+    """The physical values of one run: friction, debris mass and centre of mass (mesh and
+    body axes), and per agent a thrust gain, a pointing tilt (axis in body axes, degrees) and a
+    start delay (s). The simulation applies them; the controller keeps the nominal model."""
+    com_b = np.asarray(debris.rotation, dtype=float) @ sample.com_offset
+    return {
+        "friction": float(cfg["grasp"]["friction"]) * sample.friction_scale,
+        "mass": float(debris.mass) * sample.mass_scale,
+        "mass_scale": float(sample.mass_scale),
+        "com_offset": sample.com_offset.tolist(),
+        "com_offset_body": com_b.tolist(),
+        "thrust_scale": sample.thrust_scale.tolist(),
+        "pointing_axis": sample.pointing_axis.tolist(),
+        "pointing_deg": sample.pointing_deg.tolist(),
+        "start_delay": sample.start_delay.tolist(),
+    }
 
 
 def apply_errors(plan: dict, index: int, cfg, debris, sample: ErrorSample) -> PerturbedCase:
     """Apply one run's errors to (plan, config); the inputs are not modified.
 
-    plan : plan dict (``io.load_plan``); cfg : the resolved Config the validation would use;
-    debris : the loaded Debris (mesh axes; its mass and centre of mass are the nominal ones).
-    Formation ``index``'s contacts move on the surface; its ``burn_forces`` stay the planned
-    ones (the mission flies the planned burn, not one re-planned for the true placement).
+    plan : plan dict (``io.load_plan``); cfg : the resolved Config the validation uses;
+    debris : the loaded Debris (its mass and centre of mass are the nominal ones).
+    Formation ``index``'s contacts move on the surface (the agents fly to and touch down
+    there); everything else is in ``truth``.
     """
     out = copy.deepcopy(plan)
     form = out["formations"][index]
@@ -208,15 +229,5 @@ def apply_errors(plan: dict, index: int, cfg, debris, sample: ErrorSample) -> Pe
     form["contacts"] = [{"position": p.tolist(), "normal": q.tolist()} for p, q in zip(new_pos, new_nrm)]
     form.pop("metrics", None)  # metrics were of the planned contacts
     c = cfg.to_dict()
-    c.setdefault("grasp", {})["friction"] = float(cfg["grasp"]["friction"]) * sample.friction_scale
-    c.setdefault("debris", {})["mass"] = float(debris.mass) * sample.mass_scale
-    c["debris"]["center_of_mass"] = (np.asarray(debris.center_of_mass, dtype=float) + sample.com_offset).tolist()
-    agents = {
-        "thrust_scale": sample.thrust_scale.tolist(),
-        "max_thrust": (float(cfg["agents"]["max_thrust"]) * sample.thrust_scale).tolist(),
-        "pointing_axis": sample.pointing_axis.tolist(),
-        "pointing_deg": sample.pointing_deg.tolist(),
-        "start_delay": sample.start_delay.tolist(),
-    }
     out["config"] = c
-    return PerturbedCase(out, int(index), c, agents)
+    return PerturbedCase(out, int(index), c, truth_json(debris, cfg, sample))

@@ -39,10 +39,25 @@ def default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
 
 
-def _init_worker() -> None:
-    # one BLAS/OpenMP thread per worker process: N workers on N cores, no oversubscription
-    for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(k, "1")
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+class _single_threaded_children:
+    """Spawned workers start with one BLAS/OpenMP thread each (N workers on N cores, no
+    oversubscription): the variables must be set before the child imports numpy, so they are
+    set here, in the parent, while the pool starts its processes."""
+
+    def __enter__(self):
+        self.saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+        for k in _THREAD_VARS:
+            os.environ.setdefault(k, "1")
+
+    def __exit__(self, *exc):
+        for k, v in self.saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _call(fn: Callable, job: Any) -> Any:
@@ -79,8 +94,9 @@ def run_jobs(
     results: list[Any] = [None] * len(jobs)
     ctx = multiprocessing.get_context("spawn")
     try:
-        with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_init_worker) as ex:
-            futs = {ex.submit(_call, fn, job): i for i, job in enumerate(jobs)}
+        with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as ex:
+            with _single_threaded_children():
+                futs = {ex.submit(_call, fn, job): i for i, job in enumerate(jobs)}
             for fut in as_completed(futs):
                 i = futs[fut]
                 results[i] = fut.result()

@@ -56,13 +56,14 @@ def failure_kind(text: str) -> str:
 
 @dataclass(frozen=True)
 class SweepJob:
-    """One run: the perturbed plan and config, per-agent truths, and how to validate."""
+    """One run: the perturbed plan, the (nominal) config, the physical truth (None: the
+    nominal model is the truth), and how to validate (None: MuJoCo)."""
 
     run: int
     plan: dict
     index: int
     config: dict
-    agents: dict
+    truth: dict | None
     factors: dict
     errors: dict
     validator: Callable[["SweepJob"], dict] | None = None
@@ -86,10 +87,13 @@ def _materialise_mesh(job: SweepJob) -> dict:
 
 
 def sim_validator(job: SweepJob) -> dict:
-    """Validate one perturbed run in MuJoCo; returns the validation report as a dict."""
-    from ..sim import validate_for_sweep  # noqa: PLC0415 (MuJoCo only in workers that need it)
+    """Validate one run in MuJoCo with the job's truth; returns the report as a dict."""
+    from ..config import load_config
+    from .truth import validate_with_truth  # MuJoCo is imported in the worker that needs it
 
-    return validate_for_sweep(_materialise_mesh(job), job.index, job.config, job.agents)
+    plan = _materialise_mesh(job)
+    cfg = load_config(base=job.config)
+    return validate_with_truth(plan, job.index, cfg, job.truth, plan_path=str(job.plan.get("mesh", "")))
 
 
 def run_job(job: SweepJob) -> dict:
@@ -203,7 +207,7 @@ def make_jobs(plan: dict, index: int, cfg, debris, runs: int, seed: int,
     for i, rng in enumerate(run_rngs(seed, runs)):
         sample = sample_errors(model, n, debris.size, rng)
         case = apply_errors(plan, index, run_cfg, debris, sample)
-        jobs.append(SweepJob(i, case.plan, index, case.config, case.agents, sample.factors(),
+        jobs.append(SweepJob(i, case.plan, index, case.config, case.truth, sample.factors(),
                              sample.to_json(), validator, mesh_bytes))
     return jobs
 

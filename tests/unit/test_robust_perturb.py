@@ -91,10 +91,13 @@ def test_apply_errors_changes_a_copy(cube_path):
     old = np.array([c["position"] for c in contacts])
     assert 0 < np.max(np.linalg.norm(new - old, axis=1)) <= 0.2 + 1e-9
     assert np.allclose(np.abs(new).max(axis=1), 1.0)  # still on the cube's faces
-    assert case.config["grasp"]["friction"] == pytest.approx(cfg["grasp"]["friction"] * s.friction_scale)
-    assert case.config["debris"]["mass"] == pytest.approx(debris.mass * s.mass_scale)
-    assert np.allclose(case.config["debris"]["center_of_mass"], debris.center_of_mass + s.com_offset)
-    assert case.agents["max_thrust"] == pytest.approx(list(cfg["agents"]["max_thrust"] * s.thrust_scale))
+    assert case.config == cfg.to_dict()  # the mission flies the nominal model
+    t = case.truth
+    assert t["friction"] == pytest.approx(cfg["grasp"]["friction"] * s.friction_scale)
+    assert t["mass"] == pytest.approx(debris.mass * s.mass_scale)
+    assert np.allclose(t["com_offset"], s.com_offset) and np.allclose(t["com_offset_body"], s.com_offset)
+    assert t["thrust_scale"] == pytest.approx(list(s.thrust_scale))
+    assert len(t["start_delay"]) == 4 and len(t["pointing_axis"]) == 4
     assert case.plan["config"] == case.config
     load_config(base=case.config)  # a valid config
     nominal = apply_errors(plan, 0, cfg, debris, ErrorSample.nominal(4))
