@@ -132,8 +132,10 @@ class _InnerHull:
             return
         for opt in self._OPTIONS[start:]:
             try:
-                self.hull = ConvexHull(self.points, incremental=True, qhull_options=opt)
-                self.incremental = True
+                # never incremental: a qhull error inside scipy's add_points calls exit()
+                # (exit code 7, qh_ERRtopology) instead of raising QhullError
+                self.hull = ConvexHull(self.points, qhull_options=opt)
+                self.incremental = False
                 return
             except (QhullError, ValueError):
                 continue
