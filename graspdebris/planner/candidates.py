@@ -95,7 +95,7 @@ def refine_candidates(debris, cfg, cands: CandidateSet, formations, level: int,
                       per_ring: int = 8, fractions=(1 / 3, 2 / 3, 1.0)) -> CandidateSet | None:
     """Densify around the contacts of ``formations`` (tuples of feasible indices).
 
-    New samples lie on rings in each contact's tangent plane, radius 0.75 x 0.4^(level-1)
+    New samples lie on rings in each contact's tangent plane, radius 0.75 x 0.45^(level-1)
     x the Poisson radius, projected onto the surface (face normals there), tested for
     feasibility and appended after the existing samples (old indices unchanged). Returns
     None when nothing new was added.
@@ -107,7 +107,7 @@ def refine_candidates(debris, cfg, cands: CandidateSet, formations, level: int,
     idx = sorted({int(i) for f in formations for i in f})
     if not idx:
         return None
-    R = cands.radius * 0.75 * 0.4 ** (level - 1)
+    R = cands.radius * 0.75 * 0.45 ** (level - 1)
     ring = tangent_ring(cands.pos[idx], cands.nrm[idx], R, per_ring, fractions).reshape(-1, 3)
     pts, _, tri = trimesh.proximity.closest_point(debris.mesh, ring)
     nrm = np.asarray(debris.mesh.face_normals, dtype=float)[tri]

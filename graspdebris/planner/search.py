@@ -5,8 +5,9 @@
    then a steepest-ascent polish; every visited formation goes into a pool.
 2. Fine: the best distinct formations of the pool are scored with the exact objective; an
    exact local search (first improvement, moves tried in surrogate order) climbs from the
-   best of them in turn, then iterated kicks (re-place one or two agents at random) climb
-   again while budget remains.
+   best of them in turn; the candidates are then densified around the best formations
+   (``refine``, up to four levels, each finer) and the climb repeats; finally iterated kicks (re-place one or
+   two agents at random) climb again while budget remains.
 3. The best ``top`` distinct formations by (force closure, exact value) are returned.
 
 Budgets: ``max_evaluations`` exact evaluations (deterministic) and ``time_limit`` seconds.
@@ -24,7 +25,9 @@ import numpy as np
 
 from ..errors import PlanningError
 
-_NEIGHBOUR_JUMP = 0.2  # SA: probability of a move to any candidate instead of a neighbour
+_NEIGHBOUR_JUMP = 0.2
+PAIR_TRIES = 12  # two-agent moves tried exactly (surrogate's best) once single moves stall
+GROUP_TRIES = 16  # then random moves of every agent at once  # SA: probability of a move to any candidate instead of a neighbour
 
 
 @dataclass(frozen=True)
@@ -113,6 +116,47 @@ def neighbour_moves(idx: np.ndarray, neighbours: np.ndarray, compatible: np.ndar
     return np.array(out, dtype=int).reshape(-1, n)
 
 
+def group_moves(idx: np.ndarray, neighbours: np.ndarray, compatible: np.ndarray, rng: np.random.Generator,
+                count: int, k: int = 4) -> np.ndarray:
+    """``count`` formations with every agent moved at once to one of its k nearest candidates
+    or kept (at least two moved), random, spacing kept -> (M, n)."""
+    n = len(idx)
+    out = []
+    for _ in range(4 * count):
+        choice = rng.integers(-1, min(k, neighbours.shape[1]), size=n)  # -1: stay
+        if np.sum(choice >= 0) < 2:
+            continue
+        new = np.where(choice >= 0, neighbours[idx, np.maximum(choice, 0)], idx)
+        if len(set(new.tolist())) < n:
+            continue
+        sub = compatible[np.ix_(new, new)]
+        if np.all(sub[~np.eye(n, dtype=bool)]):
+            out.append(new)
+            if len(out) >= count:
+                break
+    return np.array(out, dtype=int).reshape(-1, n)
+
+
+def pair_moves(idx: np.ndarray, neighbours: np.ndarray, compatible: np.ndarray, k: int = 4) -> np.ndarray:
+    """Formations with two agents each moved to one of their k nearest candidates -> (M, n)."""
+    n = len(idx)
+    out = []
+    nb = neighbours[:, :k]
+    for i in range(n):
+        for j in range(i + 1, n):
+            rest = np.delete(idx, [i, j])
+            for a in nb[idx[i]]:
+                if a in idx or not np.all(compatible[a, rest]):
+                    continue
+                for b in nb[idx[j]]:
+                    if b in idx or b == a or not compatible[a, b] or not np.all(compatible[b, rest]):
+                        continue
+                    new = idx.copy()
+                    new[i], new[j] = a, b
+                    out.append(new)
+    return np.array(out, dtype=int).reshape(-1, n)
+
+
 class _Clock:
     def __init__(self, limit: float):
         self.t0 = time.perf_counter()
@@ -173,7 +217,7 @@ def _anneal(cands, surrogate, n, steps, rng, pool, clock, fraction) -> None:
 
 def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Generator,
            progress: Callable[[str, int, int], None] | None = None,
-           refine: Callable | None = None, levels: int = 2) -> SearchResult:
+           refine: Callable | None = None, levels: int = 4) -> SearchResult:
     """Run the coarse-to-fine search (module docstring).
 
     make_objectives(cands) -> (surrogate, exact) for a candidate set; refine(cands, formations,
@@ -196,7 +240,7 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
         report("coarse", r + 1, settings.restarts)
         if not clock.left(0.4):
             break
-    st = _ExactStage(cands, surrogate, exact, settings, clock, report)
+    st = _ExactStage(cands, surrogate, exact, settings, clock, report, rng)
     # seeds: distinct best of the pool by surrogate
     ranked = sorted(pool, key=lambda k: (-pool[k], k))
     n_seeds = max(4 * settings.top, 2 * settings.restarts, 8)
@@ -205,21 +249,6 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
         if st.evaluate(s) is None:
             break
     alive = st.climb_from_best(settings.restarts)
-    # iterated local search: kick the best (one or two agents re-placed) and climb again
-    kicks = 0
-    while alive and kicks < 4 * settings.restarts:
-        kicks += 1
-        base = np.array(st.ranked()[0].idx)
-        new = base.copy()
-        for i in rng.choice(n, size=min(n, 1 + kicks % 2), replace=False):
-            others = np.delete(new, i)
-            ok = np.all(st.cands.compatible[:, others], axis=1)
-            ok[new] = False
-            choices = np.where(ok)[0]
-            if len(choices):
-                new[i] = int(rng.choice(choices))
-        e = st.evaluate(new)
-        alive = e is not None and st.climb(e) is not None
     # fine: densify the candidates around the best formations and climb again
     for level in range(1, levels + 1):
         if not alive or refine is None or not st.cache:
@@ -233,6 +262,21 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
         sur2.count = st.surrogate.count
         st.cands, st.surrogate, st.exact = bigger, sur2, ex2
         alive = st.climb_from_best(len(tops))
+    # iterated local search: kick the best (one or two agents re-placed) and climb again
+    kicks = 0
+    while alive and st.cache and kicks < 4 * settings.restarts:
+        kicks += 1
+        base = np.array(st.ranked()[0].idx)
+        new = base.copy()
+        for i in rng.choice(n, size=min(n, 1 + kicks % 2), replace=False):
+            others = np.delete(new, i)
+            ok = np.all(st.cands.compatible[:, others], axis=1)
+            ok[new] = False
+            choices = np.where(ok)[0]
+            if len(choices):
+                new[i] = int(rng.choice(choices))
+        e = st.evaluate(new)
+        alive = e is not None and st.climb(e) is not None
     if not st.cache:
         raise PlanningError("the search ran out of time or evaluations before scoring any formation "
                             "(raise --time-limit or --max-evaluations)")
@@ -251,8 +295,8 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
 class _ExactStage:
     """Exact evaluations (memoised, budgeted) and the exact first-improvement local search."""
 
-    def __init__(self, cands, surrogate, exact, settings: SearchSettings, clock: _Clock, report):
-        self.cands, self.surrogate, self.exact = cands, surrogate, exact
+    def __init__(self, cands, surrogate, exact, settings: SearchSettings, clock: _Clock, report, rng):
+        self.cands, self.surrogate, self.exact, self.rng = cands, surrogate, exact, rng
         self.settings, self.clock, self.report = settings, clock, report
         self.cache: dict[tuple[int, ...], Evaluated] = {}
         self.trace: list[float] = []
@@ -285,24 +329,38 @@ class _ExactStage:
     def distinct_best(self, k: int) -> list[tuple[int, ...]]:
         return select_distinct([e.idx for e in self.ranked()], self.cands.pos, k, self.settings.distinct_radius)
 
+    def _first_improvement(self, cur: Evaluated, moves: np.ndarray, limit: int | None):
+        """Try moves in surrogate order (at most ``limit``): (better or None, budget left)."""
+        if len(moves) == 0:
+            return None, True
+        order = np.argsort(-self.surrogate.values(moves), kind="stable")[:limit]
+        for j in order:
+            e = self.evaluate(moves[j])
+            if e is None:
+                return None, False
+            if e.key > cur.key:
+                return e, True
+        return None, True
+
     def climb(self, start: Evaluated) -> Evaluated | None:
-        """First improvement over the neighbour moves in surrogate order; None when a budget ran out."""
+        """First improvement over single-agent neighbour moves in surrogate order, then over
+        the surrogate's best PAIR_TRIES two-agent moves (epsilon is a minimum over facets:
+        single moves stall on its ridges); None when a budget ran out."""
         cur = start
         while True:
-            moves = neighbour_moves(np.array(cur.idx), self.cands.neighbours, self.cands.compatible)
-            if len(moves) == 0:
+            idx = np.array(cur.idx)
+            better, ok = self._first_improvement(cur, neighbour_moves(idx, self.cands.neighbours, self.cands.compatible), None)
+            if better is None and ok:
+                better, ok = self._first_improvement(cur, pair_moves(idx, self.cands.neighbours, self.cands.compatible),
+                                                     PAIR_TRIES)
+            if better is None and ok:
+                moves = group_moves(idx, self.cands.neighbours, self.cands.compatible, self.rng, GROUP_TRIES)
+                better, ok = self._first_improvement(cur, moves, None)
+            if not ok:
+                return None
+            if better is None:
                 return cur
-            order = np.argsort(-self.surrogate.values(moves), kind="stable")
-            improved = False
-            for j in order:
-                e = self.evaluate(moves[j])
-                if e is None:
-                    return None
-                if e.key > cur.key:
-                    cur, improved = e, True
-                    break
-            if not improved:
-                return cur
+            cur = better
 
     def climb_from_best(self, k: int) -> bool:
         """Climb from each of the k distinct best; False when a budget ran out."""

@@ -1,0 +1,206 @@
+"""Planner benchmarks (issue 3), every ratio against a baseline measured in the same run.
+
+1. sphere, 4 agents, mu 0.5, 8 edges, epsilon_l1: the planner's best against the regular
+   tetrahedron's 0.343027 (target >= 0.99 x);
+2. a 30-candidate set on LDEF, 4 agents, epsilon_l1: brute force over every spaced
+   combination against the planner on the same set (no refinement): quality ratio
+   (target >= 0.99) and time ratio (target <= 1/20);
+3. planner against random search with the same number of exact evaluations, on LDEF
+   and on procedural shapes (box bus with solar panels, cylinder with a nozzle kept out),
+   for epsilon_l1 and the default task objective: quality ratio (target well above 1);
+4. exact L1 formation evaluations per second (4 contacts x 8 edges, one core).
+
+Run: python scripts/bench_planner.py [--quick] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from graspdebris.config import load_config
+from graspdebris.geometry import load_debris
+from graspdebris.planner.candidates import build_candidate_set, generate_candidates
+from graspdebris.planner.objectives import ExactObjective, Surrogate, candidate_wrenches
+from graspdebris.planner.plan import DISTINCT_FRACTION, run_search
+from graspdebris.planner.search import SearchSettings, random_formation, search
+from graspdebris.resources import data_dir
+
+TETRA = 0.343027
+
+
+def procedural_meshes(folder: Path) -> dict[str, tuple[Path, dict]]:
+    """Box bus with two solar panels; cylinder with a nozzle (kept out). Disjoint closed parts."""
+    bus = trimesh.creation.box(extents=(2.0, 2.0, 3.0))
+    panels = []
+    for s in (1, -1):
+        p = trimesh.creation.box(extents=(4.0, 0.06, 1.6))
+        p.apply_translation([s * 3.05, 0.0, 0.0])
+        panels.append(p)
+    box = trimesh.util.concatenate([bus] + panels)
+    cyl = trimesh.creation.cylinder(radius=1.5, height=8.0, sections=32)
+    cyl.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+    noz = trimesh.creation.cone(radius=0.9, height=1.4, sections=24)
+    noz.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))  # apex towards -y
+    noz.apply_translation([0.0, -4.05, 0.0])
+    rocket = trimesh.util.concatenate([cyl, noz])
+    out = {}
+    for name, mesh, extra in (
+        ("box_with_panels", box, {}),
+        ("cylinder_with_nozzle", rocket,
+         {"planner": {"keep_out": [{"type": "sphere", "center": [0.0, -4.6, 0.0], "radius": 1.2, "frame": "mesh"}]}}),
+    ):
+        p = folder / f"{name}.stl"
+        mesh.export(p)
+        out[name] = (p, extra)
+    return out
+
+
+def sphere_case(folder: Path, budget: int) -> dict:
+    p = folder / "sphere.stl"
+    trimesh.creation.icosphere(subdivisions=4, radius=1.0).export(p)
+    cfg = load_config(overrides={"grasp": {"friction": 0.5, "cone_edges": 8},
+                                 "planner": {"objective": "epsilon_l1", "max_evaluations": budget}})
+    d = load_debris(p, cfg)
+    t = time.perf_counter()
+    c = generate_candidates(d, cfg, np.random.default_rng(0))
+    r = run_search(d, cfg, c, 4, "epsilon_l1", np.random.default_rng(1), 600.0)
+    secs = time.perf_counter() - t
+    v = r.best[0].value
+    return {"epsilon_l1": v, "ratio_to_tetrahedron": v / TETRA, "evaluations": r.evaluations, "seconds": secs,
+            "pass": v >= 0.99 * TETRA}
+
+
+def brute_force_case(n_cands: int = 30) -> dict:
+    cfg = load_config(data_dir("configs") / "ldef.toml",
+                      overrides={"planner": {"objective": "epsilon_l1", "candidates": 4 * n_cands}})
+    d = load_debris(data_dir("models") / "debris" / "orbiter_LDEF.obj", cfg)
+    c0 = generate_candidates(d, cfg, np.random.default_rng(0))
+    k = min(n_cands, c0.n_feasible)  # the first n_cands feasible ones, spread over the surface
+    c = build_candidate_set(d, c0.pos[:k], c0.nrm[:k], np.full(k, "", dtype=object), cfg["agents"], c0.radius)
+    W = candidate_wrenches(c, cfg["grasp"], d.rho)
+    ex = ExactObjective(d, cfg, "epsilon_l1", c, W)
+    t = time.perf_counter()
+    best, n_combo = 0.0, 0
+    for combo in itertools.combinations(range(c.n_feasible), 4):
+        if not all(c.compatible[a, b] for a, b in itertools.combinations(combo, 2)):
+            continue
+        n_combo += 1
+        closure, v = ex.evaluate(np.array(combo))
+        if closure and v > best:
+            best = v
+    t_brute = time.perf_counter() - t
+    settings = SearchSettings(agents=4, top=1, restarts=4, coarse_steps=3000, max_evaluations=4000,
+                              time_limit=600.0, distinct_radius=DISTINCT_FRACTION * d.size)
+    t = time.perf_counter()
+    make = lambda cc: (Surrogate(W, "epsilon_l1", cfg), ExactObjective(d, cfg, "epsilon_l1", cc, W))  # noqa: E731
+    r = search(c, make, settings, np.random.default_rng(1), refine=None)
+    t_plan = time.perf_counter() - t
+    v = r.best[0].value
+    return {"feasible_candidates": c.n_feasible, "combinations": n_combo, "brute_best": best,
+            "brute_seconds": t_brute, "planner_best": v, "planner_seconds": t_plan,
+            "planner_evaluations": r.evaluations, "quality_ratio": v / best if best else None,
+            "time_ratio": t_plan / t_brute, "pass": bool(best and v >= 0.99 * best and t_plan <= t_brute / 20)}
+
+
+def versus_random(name: str, mesh: Path, base_cfg: Path | None, extra: dict, objective: str, budget: int,
+                  seeds=(1, 2)) -> dict:
+    ov = {"planner": {"objective": objective, "max_evaluations": budget, **extra.get("planner", {})}}
+    cfg = load_config(base_cfg, overrides=ov)
+    d = load_debris(mesh, cfg)
+    c = generate_candidates(d, cfg, np.random.default_rng(0))
+    W = candidate_wrenches(c, cfg["grasp"], d.rho)
+    rows = []
+    for s in seeds:
+        t = time.perf_counter()
+        r = run_search(d, cfg, c, int(cfg["agents"]["count"]), objective, np.random.default_rng(s), 1e9)
+        t_plan = time.perf_counter() - t
+        planner = r.best[0].value if r.best[0].closure else 0.0
+        ex = ExactObjective(d, cfg, objective, c, W)
+        rng = np.random.default_rng(1000 + s)
+        best = 0.0
+        t = time.perf_counter()
+        for _ in range(r.evaluations):
+            f = random_formation(c.compatible, int(cfg["agents"]["count"]), rng)
+            closure, v = ex.evaluate(f)
+            if closure:
+                best = max(best, v)
+        t_rand = time.perf_counter() - t
+        rows.append({"seed": s, "evaluations": r.evaluations, "planner": planner, "random": best,
+                     "ratio": planner / best if best > 0 else float("inf"), "planner_s": t_plan, "random_s": t_rand})
+    return {"mesh": name, "objective": objective, "feasible_candidates": c.n_feasible, "runs": rows,
+            "mean_ratio": float(np.mean([r["ratio"] for r in rows]))}
+
+
+def l1_throughput(n: int = 400) -> dict:
+    cfg = load_config(data_dir("configs") / "ldef.toml")
+    d = load_debris(data_dir("models") / "debris" / "orbiter_LDEF.obj", cfg)
+    c = generate_candidates(d, cfg, np.random.default_rng(0))
+    W = candidate_wrenches(c, cfg["grasp"], d.rho)
+    ex = ExactObjective(d, cfg, "epsilon_l1", c, W)
+    rng = np.random.default_rng(5)
+    forms = [random_formation(c.compatible, 4, rng) for _ in range(n)]
+    t = time.perf_counter()
+    res = [ex.evaluate(f) for f in forms]
+    dt = time.perf_counter() - t
+    closed = [f for f, (cl, _) in zip(forms, res) if cl]
+    t = time.perf_counter()
+    for f in closed:
+        ex.evaluate(f)
+    dtc = time.perf_counter() - t
+    sur = Surrogate(W, "epsilon_l1", cfg)
+    t = time.perf_counter()
+    sur.values(np.array(forms))
+    dts = time.perf_counter() - t
+    return {"evals_per_s_random_formations": n / dt, "closure_fraction": len(closed) / n,
+            "evals_per_s_closure_only": len(closed) / dtc if closed else None,
+            "surrogate_evals_per_s_batched": n / dts}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="smaller budgets, one seed")
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args()
+    q = args.quick
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        out["sphere"] = s = sphere_case(folder, 800 if q else 2000)
+        print(f"[1] sphere epsilon_l1 {s['epsilon_l1']:.6f} = {s['ratio_to_tetrahedron']:.4f} x 0.343027 "
+              f"({s['evaluations']} exact evals, {s['seconds']:.1f} s) {'PASS' if s['pass'] else 'FAIL'}", flush=True)
+        out["brute_force"] = b = brute_force_case()
+        print(f"[2] 30 candidates ({b['feasible_candidates']} feasible, {b['combinations']} spaced 4-sets): brute "
+              f"{b['brute_best']:.6f} in {b['brute_seconds']:.1f} s; planner {b['planner_best']:.6f} in "
+              f"{b['planner_seconds']:.2f} s ({b['planner_evaluations']} evals): quality {b['quality_ratio']:.4f}, "
+              f"time 1/{1 / b['time_ratio']:.1f} {'PASS' if b['pass'] else 'FAIL'}", flush=True)
+        meshes = {"ldef": (data_dir("models") / "debris" / "orbiter_LDEF.obj", data_dir("configs") / "ldef.toml", {})}
+        for name, (p, extra) in procedural_meshes(folder).items():
+            meshes[name] = (p, None, extra)
+        seeds = (1,) if q else (1, 2)
+        out["versus_random"] = []
+        for objective, budget in (("epsilon_l1", 300 if q else 1000), ("task", 60 if q else 200)):
+            for name, (p, base, extra) in meshes.items():
+                r = versus_random(name, p, base, extra, objective, budget, seeds)
+                out["versus_random"].append(r)
+                runs = ", ".join(f"{x['planner']:.4g}/{x['random']:.4g} ({x['evaluations']} evals)" for x in r["runs"])
+                print(f"[3] {name:22s} {objective:10s} planner/random {r['mean_ratio']:.3f}  [{runs}]", flush=True)
+        out["throughput"] = t = l1_throughput()
+        print(f"[4] exact L1 evaluations/s: {t['evals_per_s_random_formations']:.0f} on random formations "
+              f"({t['closure_fraction']:.0%} closure), {t['evals_per_s_closure_only']:.0f} closure-only; "
+              f"surrogate batched {t['surrogate_evals_per_s_batched']:.0f}/s", flush=True)
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=2, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
