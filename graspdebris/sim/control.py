@@ -113,7 +113,9 @@ class Allocator:
                     return f, True
         self._since += 1
         if self._last is not None and self._since < self.min_interval:
-            return self.project(self._fallback(w), f_min), True
+            if self._bad is not None:
+                self.infeasible += 1
+            return self.project(self._fallback(w), f_min), self._bad is None
         self._since = 0
         af = np.zeros(3) if agent_accel is None else self.agent_mass * np.asarray(agent_accel, float)
         f = self._solve(w, f_min, af)
@@ -164,7 +166,7 @@ class Allocator:
 class Gains:
     """Controller gains from natural frequencies (rad/s), critically damped-ish (zeta 0.9)."""
 
-    def __init__(self, w_att=3.0, w_hold=1.0, w_app=1.0, w_deb_att=0.8, w_deb_pos=1.5, zeta=0.9):
+    def __init__(self, w_att=3.0, w_hold=1.0, w_app=1.0, w_deb_att=1.2, w_deb_pos=1.5, zeta=0.9):
         self.kp_att, self.kd_att = w_att**2, 2 * zeta * w_att
         self.kp_hold, self.kd_hold = w_hold**2, 2 * zeta * w_hold
         self.kp_app, self.kd_app = w_app**2, 2 * zeta * w_app
@@ -187,12 +189,14 @@ def agent_torques(R_a, w_a, R_d, w_d, Q, inertia_a: float, g: Gains) -> np.ndarr
 
 
 def hold_force(pad_b, vrel_w, hold_b, nrm_b, R_d, m_a, g: Gains) -> np.ndarray:
-    """(n, 3) world tangential PD force on each agent towards its hold point."""
+    """(n, 3) world force on each agent: tangential PD towards its hold point, normal damping."""
     e_w = (hold_b - pad_b) @ R_d.T
     n_w = nrm_b @ R_d.T
     e_t = e_w - np.einsum("nd,nd->n", e_w, n_w)[:, None] * n_w
-    v_t = vrel_w - np.einsum("nd,nd->n", vrel_w, n_w)[:, None] * n_w
-    return m_a * (g.kp_hold * e_t - g.kd_hold * v_t)
+    v_n = np.einsum("nd,nd->n", vrel_w, n_w)[:, None] * n_w
+    v_t = vrel_w - v_n
+    # tangential PD on the hold point; the normal motion only damped (the push is force-controlled)
+    return m_a * (g.kp_hold * e_t - g.kd_hold * v_t - g.kd_hold * v_n)
 
 
 def saturate(T: np.ndarray, tmax: float) -> tuple[np.ndarray, np.ndarray]:

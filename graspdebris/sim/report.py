@@ -49,8 +49,9 @@ class DisturbanceResult:
     magnitude: float  # N or N m
     held: bool
     max_slip_m: float
-    max_rotation_deg: float  # debris relative to the formation (pad centres)
+    max_rotation_deg: float  # debris relative to the formation (pad centres) and to its start attitude
     contacts_lost: int
+    unresisted_fraction: float  # control steps with no admissible contact forces opposing the load
 
 
 @dataclass(frozen=True)

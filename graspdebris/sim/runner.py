@@ -27,6 +27,8 @@ PHASES = ("approach", "squeeze", "burn1", "coast", "squeeze2", "burn2", "disturb
 PRESENCE_TOL = 0.001  # m: a pad no further than this out from its hold point still counts as touching
 
 
+APPROACH_SETTLE = 1.0  # s the approach goes on after the last touch-down (damps rebounds)
+APPROACH_GAP = 0.01  # m: the approach hovers this far out, then creeps in
 OBSERVER_TAU = 0.1  # s, time constant of the external-force observer (disturbance tests)
 THRUST_HEADROOM = 0.9  # the allocation keeps each agent within this fraction of its max thrust
 
@@ -46,7 +48,7 @@ class PhaseStats:
     times: list = field(default_factory=list)
     slip: list = field(default_factory=list)  # (n,) per tick, m
     rotation: list = field(default_factory=list)  # deg vs the phase's reference attitude
-    formation_rotation: list = field(default_factory=list)  # deg, debris vs the pads (Kabsch)
+    formation_rotation: list = field(default_factory=list)  # deg, debris vs the pads (Kabsch) and vs R_ref
     impulse_series: list = field(default_factory=list)  # (3,) contact impulse on the debris
     thrust_impulse_series: list = field(default_factory=list)  # (n,) N s
     max_rate: float = 0.0  # rad/s
@@ -110,6 +112,7 @@ class FormationSim:
         self.last_force = np.zeros((self.n, 3))
         self.last_a_stack = np.zeros(3)
         self.f_ext = np.zeros(3)  # observer estimate of the external force on the debris (world)
+        self.tau_ext = np.zeros(3)  # ... and of the external torque (body frame)
         mujoco.mj_forward(self.m, self.d)
 
     # --- state ------------------------------------------------------------------------
@@ -189,22 +192,47 @@ class FormationSim:
         xf[s.agent_bodies, :3] = cw[1:] + thrust
         xf[s.agent_bodies, 3:] = torques
 
-    def _approach_cmd(self, st, t_phase: float, T_path: float, standoff: float, f_touch: float):
+    def _approach_cmd(self, st, t_phase: float, T_app: float, standoff: float, f_touch: float):
+        """Fly in along the normal: a smooth path to a hover gap (0.6 T_app), then a slow creep
+        (the gap in 0.25 T_app) until the pad touches; touched agents push f_touch along the
+        normal with the normal motion damped and a tangential hold on the touch point."""
         g = self.g
-        delta = 0.02
-        sv, sdot = smooth_path(t_phase, T_path)
-        off = (standoff + delta) * (1 - sv) - delta
-        doff = -(standoff + delta) * sdot
+        gap = APPROACH_GAP
+        d = max(standoff - gap, 0.0)
+        # the path peak acceleration 6 d / T^2 stays within 70% of the thrust; the creep touches
+        # by 0.8 T_app (see min_approach_time)
+        T_path = max(0.5 * T_app, self.approach_path_time(standoff))
+        v_creep = gap / max(0.8 * T_app - T_path, 0.25 * T_path)
+        acc = 0.0
+        if t_phase < T_path:
+            sv, sdot = smooth_path(t_phase, T_path)
+            off = standoff - d * sv
+            doff = -d * sdot
+            x = t_phase / T_path
+            acc = -d * (6.0 - 12.0 * x) / T_path**2
+        else:
+            off = gap - v_creep * (t_phase - T_path)
+            doff = -v_creep
         R_d, p_d = st["R_d"], st["p_d"]
+        n_w = self.normal_b @ R_d.T
         tgt_b = self.contact_b + self.normal_b * (self.pad_r + off)
         tgt_w = p_d + tgt_b @ R_d.T
-        vt_w = st["v_d"] + cross(st["w_d"], tgt_w - p_d) + (self.normal_b @ R_d.T) * doff
+        vt_w = st["v_d"] + cross(st["w_d"][None], tgt_w - p_d) + n_w * doff
         v_pad = st["v_a"] + cross(st["w_a"], st["c"] - st["p_a"])
-        F = self.ma * (g.kp_app * (tgt_w - st["c"]) + g.kd_app * (vt_w - v_pad))
+        F = self.ma * (g.kp_app * (tgt_w - st["c"]) + g.kd_app * (vt_w - v_pad) + n_w * acc)
         hold = np.where(np.isfinite(self.hold_b), self.hold_b, st["pad_b"])
         Fh = hold_force(st["pad_b"], st["vrel"], hold, self.normal_b, R_d, self.ma, g)
-        push = -(self.normal_b @ R_d.T) * f_touch
+        vn = np.einsum("nd,nd->n", st["vrel"], n_w)
+        push = -n_w * f_touch - self.ma * g.kd_app * vn[:, None] * n_w
         return np.where(self.touched[:, None], Fh + push, F)
+
+    def approach_path_time(self, standoff: float) -> float:
+        """Shortest smooth path (s) from the standoff to the hover gap within 70% of the thrust."""
+        return float(np.sqrt(6.0 * max(standoff - APPROACH_GAP, 0.0) * self.ma / (0.7 * self.tmax)))
+
+    def min_approach_time(self, standoff: float) -> float:
+        """Shortest ``[validate] approach_time`` (s) that lets the agents arrive gently."""
+        return self.approach_path_time(standoff) / 0.6
 
     def _hold_cmd(self, st, a_w: np.ndarray, f_min: float, R_ref, pos_ref, observer: bool = False):
         """Allocated contact forces + each agent's share of the stack acceleration + hold PD.
@@ -227,6 +255,12 @@ class FormationSim:
             self.f_ext += alpha * (raw - self.f_ext)
             F_w = F_w - self.f_ext
         tau_b = debris_torque_cmd(R_d, st["w_d"], R_ref, self.inertia, g)
+        if observer:  # external torque: I alpha - torque of the last contact forces (body frame)
+            alpha_b = self.d.qacc[dd + 3 : dd + 6]
+            tau_c = (self.alloc.G @ (self.last_force @ R_d).ravel())[3:]
+            raw_t = self.inertia @ alpha_b - tau_c
+            self.tau_ext += alpha * (raw_t - self.tau_ext)
+            tau_b = tau_b - self.tau_ext
         f_b, ok = self.alloc(R_d.T @ F_w, tau_b, f_min, R_d.T @ a_w)
         f_w = f_b @ R_d.T
         # observer: the debris should move as commanded (contacts + estimated external force)
@@ -249,7 +283,7 @@ class FormationSim:
     def run_phase(self, name: str, duration: float, mode: str, accel=None, f_min: float = 0.0, R_ref=None,
                   pos_ref=None, thrusting: bool = False, stop_when_touched: bool = False,
                   approach: tuple | None = None, rehold: bool = False, observer: bool = False) -> PhaseStats:
-        """Run ``duration`` seconds in ``mode`` ("approach" or "hold").
+        """Run ``duration`` seconds in ``mode`` ("approach", "hold" or "drift").
 
         accel : callable (t_phase, dv_measured (3,) world since the phase start) -> (3,) world
         commanded stack acceleration (hold mode). ``rehold``: hold points = pads' current positions.
@@ -270,10 +304,21 @@ class FormationSim:
         lp0 = self.alloc.solves if self.alloc is not None else 0
         if rehold:
             self.hold_b = self.state()["pad_b"]
+        settle_until = None
         for k in range(ticks):
             tp = self.t - t_start
             st = self.state()
             present, dist, cpos, cnrm = self.contacts()
+            if mode == "drift":  # no thrust, no torques: free motion under the CW field only
+                T, tq = np.zeros((self.n, 3)), np.zeros((self.n, 3))
+                self._apply(st, T, tq)
+                ps.times.append(tp)
+                ps.ticks += 1
+                for _ in range(self.K):
+                    mujoco.mj_step(self.m, self.d)
+                self.steps += self.K
+                self.t += tick_dt
+                continue
             if mode == "approach":
                 new = present & ~self.touched
                 if np.any(new):
@@ -282,7 +327,10 @@ class FormationSim:
                     self.touch_point_b[new] = (cpos[new] - st["p_d"]) @ st["R_d"]
                     self.touch_normal_b[new] = cnrm[new] @ st["R_d"]
                 if stop_when_touched and self.touched.all():
-                    break
+                    if settle_until is None:
+                        settle_until = tp + APPROACH_SETTLE
+                    elif tp >= settle_until:
+                        break
                 T = self._approach_cmd(st, tp, *approach)
                 ok = True
             else:
@@ -306,8 +354,8 @@ class FormationSim:
             ps.slip.append(slip)
             ps.times.append(tp)
             ps.rotation.append(rotation_angle_deg(st["R_d"] @ R_ref.T))
-            if observer:
-                ps.formation_rotation.append(_kabsch_deg(self.hold_b, st["pad_b"]))
+            if observer:  # debris vs the formation: the pads' fit, and the attitude the formation holds
+                ps.formation_rotation.append(max(_kabsch_deg(self.hold_b, st["pad_b"]), ps.rotation[-1]))
             ps.impulse_series.append(self.impulse.copy())
             ps.thrust_impulse_series.append(ps.thrust_impulse.copy())
             ps.max_rate = max(ps.max_rate, float(np.linalg.norm(st["w_d"])))
@@ -383,6 +431,7 @@ class FormationSim:
         self.t = t
         self.impulse[:] = imp
         self.f_ext[:] = 0.0
+        self.tau_ext[:] = 0.0
         self.last_force[:] = 0.0
         if self.alloc is not None:
             self.alloc._last = last

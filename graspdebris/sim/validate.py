@@ -26,6 +26,10 @@ from .scene import AgentLayout, compile_scene, export_scene, layout_agents
 from .simlog import LogBuffer, SimLog
 
 BURN_AXIS = np.array([0.0, 1.0, 0.0])
+# a disturbance test is not held when the allocation finds no admissible contact forces against
+# it on more than this fraction of its control steps: the grip cannot resist it (whatever the
+# debris' inertia lets the test duration show)
+UNRESISTED_LIMIT = 0.25
 
 
 @dataclass(frozen=True)
@@ -294,14 +298,17 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
         # 1. approach
         say("approach")
         ps = sim.run_phase("approach", float(v["approach_time"]), "approach", stop_when_touched=True,
-                           approach=(0.75 * float(v["approach_time"]), float(ag["standoff"]), fmin))
+                           approach=(float(v["approach_time"]), float(ag["standoff"]), fmin))
         if log is not None:
             log.span("approach", ps.t0, ps.t1)
         prop += ps.thrust_impulse / (isp * G0)
         if not sim.touched.all():
             miss = [int(i) for i in np.where(~sim.touched)[0]]
+            need = sim.min_approach_time(float(ag["standoff"]))
+            hint = (f"; approach_time must be >= {need:.1f} s for standoff {ag['standoff']:g} m at "
+                    f"{ag['max_thrust']:g} N and {ag['mass']:g} kg") if need > float(v["approach_time"]) else ""
             failures.append(f"approach: agent(s) {miss} did not touch down within approach_time "
-                            f"{v['approach_time']:.1f} s")
+                            f"{v['approach_time']:.1f} s{hint}")
             completed = False
             raise _Stop()
         # 2. squeeze (preload ramped in 5 levels)
@@ -314,6 +321,16 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
         if log is not None:
             log.span("squeeze", ps.t0, ps.t1)
         prop += ps.thrust_impulse / (isp * G0)
+        present = sim.contacts()[0]
+        if not present.all():  # a pad bounced: give it another squeeze time to settle
+            ps = sim.run_phase("squeeze", T_sq, "hold", f_min=pre)
+            prop += ps.thrust_impulse / (isp * G0)
+            present = sim.contacts()[0]
+        if not present.all():
+            failures.append(f"squeeze: agent(s) {[int(i) for i in np.where(~present)[0]]} not in contact after the "
+                            f"squeeze ({2 * T_sq:.1f} s)")
+            completed = False
+            raise _Stop()
         sim.recentre()
         snapshot_state = sim.save()
         render("contact")
@@ -395,8 +412,11 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
                         sim.dist_wrench = np.zeros(6)
                         ms = float(np.max(pd.slip)) if pd.slip else 0.0
                         mr = float(np.max(pd.formation_rotation)) if pd.formation_rotation else 0.0
-                        held = ms <= lim["slip_m"] and mr <= lim["rotation_deg"] and not pd.lost
-                        dists.append(DisturbanceResult(kind, tuple(e.tolist()), mag, bool(held), ms, mr, len(pd.lost)))
+                        unres = pd.alloc_infeasible / max(pd.ticks, 1)
+                        held = (ms <= lim["slip_m"] and mr <= lim["rotation_deg"] and not pd.lost
+                                and unres <= UNRESISTED_LIMIT)
+                        dists.append(DisturbanceResult(kind, tuple(e.tolist()), mag, bool(held), ms, mr, len(pd.lost),
+                                                       float(unres)))
                         if not held:
                             why = []
                             if ms > lim["slip_m"]:
@@ -405,6 +425,9 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
                                 why.append(f"rotation {mr:.3g} deg > {lim['rotation_deg']:.3g} deg")
                             if pd.lost:
                                 why.append(f"contact {pd.lost[0][1]} lost at t = {pd.lost[0][0]:.2f} s")
+                            if unres > UNRESISTED_LIMIT:
+                                why.append(f"no admissible contact forces oppose it on {100 * unres:.0f}% of the "
+                                           "control steps (the grasp cannot resist it)")
                             lab = ("+" if sgn > 0 else "-") + "xyz"[ax]
                             failures.append(f"disturbance {kind} {lab} ({mag:.3g} {'N' if kind == 'force' else 'N m'}"
                                             f"): not held ({'; '.join(why)})")

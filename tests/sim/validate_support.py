@@ -1,0 +1,62 @@
+"""Shared helpers for the validation tests: hand-placed formations on simple watertight meshes."""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from graspdebris.config import load_config
+from graspdebris.geometry.debris import file_sha256
+from graspdebris.io import Formation, Plan
+
+# Short mission for the default suite: agents 0.3 m off, short squeeze, 4 s of each burn
+# simulated (extrapolated), 1 s of coast, 0.5 s per disturbance test.
+SHORT = {
+    "debris": {"mass": 1000.0},
+    "agents": {"standoff": 0.3},
+    "validate": {"approach_time": 8.0, "squeeze_time": 2.0, "burn_window": 4.0, "coast_window": 1.0,
+                 "disturbance_time": 0.5},
+}
+
+# Cube of half-width 1 m, one agent per face, opposite agents collinear (their squeeze makes no
+# torque), offsets 0.4 m so the normal forces have lever arms about every axis.
+_O = 0.4
+CUBE6_POS = np.array([[1, _O, 0], [-1, _O, 0], [0, 1, _O], [0, -1, _O], [_O, 0, 1], [_O, 0, -1]], float)
+CUBE6_NRM = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
+# Two antipodal contacts through the centre: nothing resists a torque about the x axis but
+# the pads' torsional friction.
+CUBE2_POS = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+CUBE2_NRM = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+
+
+def merge(a: dict, b: dict) -> dict:
+    out = {k: dict(v) for k, v in a.items()}
+    for t, kv in b.items():
+        out.setdefault(t, {}).update(kv)
+    return out
+
+
+def make_plan(mesh_path, positions, normals, overrides: dict | None = None):
+    """(plan dict, Config) with one formation on ``mesh_path``; config = SHORT + overrides."""
+    over = merge(SHORT, overrides or {})
+    over.setdefault("agents", {})["count"] = len(positions)
+    cfg = load_config(overrides=over)
+    plan = Plan(str(mesh_path), file_sha256(mesh_path), "m", 1.0, cfg.to_dict(), 0, "task",
+                (Formation(np.asarray(positions, float), np.asarray(normals, float)),)).to_json()
+    return plan, cfg
+
+
+def l_prism(path) -> trimesh.Trimesh:
+    """A watertight L-shaped prism (concave: CoACD splits it), written to ``path``."""
+    poly = np.array([(0, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2)], float)
+    V = np.vstack([np.c_[poly, np.zeros(6)], np.c_[poly, np.ones(6)]])
+    F = []
+    for a, b, c in [(0, 1, 2), (0, 2, 3), (0, 3, 4), (0, 4, 5)]:
+        F += [(a, c, b), (a + 6, b + 6, c + 6)]
+    for i in range(6):
+        j = (i + 1) % 6
+        F += [(i, j, j + 6), (i, j + 6, i + 6)]
+    m = trimesh.Trimesh(V, F, process=True)
+    trimesh.repair.fix_normals(m)
+    m.export(path)
+    return m
