@@ -433,6 +433,255 @@ def scenarios(
         typer.echo(scenarios_table(rows))
 
 
+def _progress(total: int, label: str, quiet: bool):
+    """(callback(i, result), context manager) for a rich progress bar; no-op when quiet."""
+    import contextlib
+
+    if quiet or total <= 1:
+        return (lambda i, r: None), contextlib.nullcontext()
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    prog = Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    transient=True, console=Console(stderr=True))
+    task = prog.add_task(label, total=total)
+    return (lambda i, r: prog.advance(task)), prog
+
+
+def _parallel_checks(workers: Optional[int], ray: Optional[str], plot: Optional[Path]) -> int:
+    """Fail fast (before any simulation) on bad --workers, a missing Ray or matplotlib."""
+    from .robust.runner import _import_ray, default_workers
+
+    if workers is not None and workers < 1:
+        raise UsageError(f"--workers must be >= 1 (got {workers})")
+    if ray is not None:
+        if not ray.strip():
+            raise UsageError("--ray needs an address HOST:PORT or 'auto'")
+        _import_ray()
+    if plot is not None:
+        from .viz.plots import _pyplot
+
+        _pyplot()
+    return default_workers() if workers is None else workers
+
+
+@app.command()
+@_handle
+def sweep(
+    plan: Path = typer.Argument(..., help="Plan file (from graspdebris plan)."),
+    runs: Optional[int] = typer.Option(None, "--runs", help="Validations under sampled errors (default: sweep.runs of the config)."),
+    config: Optional[Path] = typer.Option(None, "--config", help="TOML overriding the plan's config (error spreads: the sweep table)."),
+    index: int = typer.Option(0, "--index", help="Formation of the plan to sweep."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Seed of the sampled errors (default: sweep.seed of the config)."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: all cores)."),
+    ray: Optional[str] = typer.Option(None, "--ray", help="Run on Ray: HOST:PORT of a cluster head, or 'auto'."),
+    output: Optional[Path] = typer.Option(None, "--output", help="Write the sweep report (JSON)."),
+    record: Optional[Path] = typer.Option(None, "--record", help="Write a Rerun recording of the sweep (.rrd)."),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="Write a PNG (needs matplotlib: pip install graspdebris with the plots extra)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the report as JSON on stdout."),
+):
+    """Validate one formation many times under sampled errors: success rate, what breaks it."""
+    from .io import dumps, load_plan, write_json
+    from .robust.sweep import format_sweep, run_sweep, sweep_config
+
+    if runs is not None and runs < 1:
+        raise UsageError(f"--runs must be >= 1 (got {runs})")
+    if seed is not None and seed < 0:
+        raise UsageError(f"--seed must be >= 0 (got {seed})")
+    n_workers = _parallel_checks(workers, ray, plot)
+    data = load_plan(plan)
+    if not 0 <= index < len(data["formations"]):
+        raise UsageError(f"--index {index} out of range (plan has {len(data['formations'])} formations)")
+    cfg = sweep_config(data, config)
+    total = int(cfg["sweep"]["runs"] if runs is None else runs)
+    on_result, bar = _progress(total, "sweep", json_out)
+    with bar:
+        res = run_sweep(data, index, cfg, runs=runs, seed=seed, workers=n_workers, ray=ray,
+                        plan_path=str(plan), on_result=on_result)
+    report = res.to_json()
+    if output is not None:
+        write_json(output, report)
+    if record is not None:
+        from .viz.sweep_recording import record_sweep
+
+        record_sweep(record, report)
+    if plot is not None:
+        from .viz.plots import plot_sweep
+
+        plot_sweep(plot, report)
+    typer.echo(dumps(report) if json_out else format_sweep(res))
+
+
+@app.command()
+@_handle
+def study(
+    mesh: Path = typer.Argument(..., help="Debris mesh."),
+    formations: int = typer.Option(8, "--formations", help="Formations to compare (the planner's best and random ones)."),
+    runs: int = typer.Option(10, "--runs", help="Sampled-error validations per formation."),
+    agents: Optional[int] = typer.Option(None, "--agents", help="Agents per formation (default: agents.count of the config)."),
+    planned: Optional[int] = typer.Option(None, "--planned", help="How many of the formations come from the planner (default: a quarter)."),
+    config: Optional[Path] = typer.Option(None, "--config", help="TOML config overriding the defaults."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the formations and the sampled errors."),
+    units: Units = typer.Option(Units.m, "--units", help="Units of the mesh file."),
+    scale: float = typer.Option(1.0, "--scale", help="Extra scale factor for the mesh."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: all cores)."),
+    ray: Optional[str] = typer.Option(None, "--ray", help="Run on Ray: HOST:PORT of a cluster head, or 'auto'."),
+    output: Optional[Path] = typer.Option(None, "--output", help="Write the study report (JSON)."),
+    plan_output: Optional[Path] = typer.Option(None, "--plan-output", help="Write the studied formations as a plan file."),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="Write a PNG (needs matplotlib: pip install graspdebris with the plots extra)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the report as JSON on stdout."),
+):
+    """Do the analytic metrics predict the physics? Rank correlation and ROC AUC per metric."""
+    from .io import dumps, write_json
+    from .robust.study import format_study, make_study_plan, run_study
+
+    if formations < 3:
+        raise UsageError(f"--formations must be >= 3 for a rank correlation (got {formations})")
+    if runs < 1:
+        raise UsageError(f"--runs must be >= 1 (got {runs})")
+    if agents is not None and not 2 <= agents <= 12:
+        raise UsageError(f"--agents must be in 2..12 (got {agents})")
+    if planned is not None and not 0 <= planned <= formations:
+        raise UsageError(f"--planned must be in 0..{formations} (got {planned})")
+    if seed < 0:
+        raise UsageError(f"--seed must be >= 0 (got {seed})")
+    n_workers = _parallel_checks(workers, ray, plot)
+    cfg = _config(config, {"agents": {"count": agents}} if agents is not None else None)
+    plan, warnings = make_study_plan(mesh, cfg, formations, seed, planned, units.value, scale)
+    _warn(warnings)
+    if plan_output is not None:
+        write_json(plan_output, plan)
+    on_result, bar = _progress(formations * (runs + 1), "study", json_out)
+    with bar:
+        res = run_study(plan, cfg, runs, seed, workers=n_workers, ray=ray, on_result=on_result)
+    report = res.to_json()
+    if output is not None:
+        write_json(output, report)
+    if plot is not None:
+        from .viz.plots import plot_study
+
+        plot_study(plot, report)
+    typer.echo(dumps(report) if json_out else format_study(res))
+
+
+DEMO_BURN_WINDOW = 30.0  # s of each burn the demo simulates (the rest is extrapolated)
+DEMO_TIME_LIMIT = 60.0  # s of planning search the demo allows
+DEMO_MAX_EVALUATIONS = 400  # exact metric evaluations of the demo's search
+
+
+def _gl_available() -> str | None:
+    """None when offscreen rendering works here, else why not (one line)."""
+    from .errors import SimulationError
+    from .sim.render import _gl_context
+
+    try:
+        _gl_context(64, 64)
+    except SimulationError as e:
+        return str(e)
+    return None
+
+
+@app.command()
+@_handle
+def demo(
+    output_dir: Path = typer.Option(Path("graspdebris-demo"), "--output-dir", "-o", help="Folder for every output."),
+    scenario: Optional[str] = typer.Option(None, "--scenario", help="Bundled scenario (default: the default one)."),
+    full: bool = typer.Option(False, "--full", help="Simulate the burns at their real length (minutes of wall time)."),
+    json_out: bool = typer.Option(False, "--json", help="Print a JSON summary on stdout."),
+    strict: bool = typer.Option(False, "--strict", help="Exit 1 when the validation fails."),
+):
+    """Plan and validate a bundled scenario end to end: plan.json, report.json, demo.rrd, scene.xml, snapshot.png."""
+    import time
+
+    from .geometry import load_debris
+    from .io import dumps, write_json
+    from .planner.plan import plan_formations
+    from .scenarios import get_scenario
+
+    sc = get_scenario(scenario)
+    out = Path(output_dir)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--output-dir {out}: exists and is not a folder")
+    t0 = time.perf_counter()
+    over: dict = {"planner": {"time_limit": DEMO_TIME_LIMIT, "max_evaluations": DEMO_MAX_EVALUATIONS}}
+    if not full:
+        over["validate"] = {"burn_window": DEMO_BURN_WINDOW}
+    cfg = sc.load_config(overrides=over)
+    debris = load_debris(sc.mesh, cfg, sc.units, sc.scale)
+    _warn(debris.warnings)
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    bar_on = not json_out and console.is_terminal
+    say = (lambda text: console.print(f"[dim]{text}[/dim]")) if bar_on else (lambda text: None)
+    say(f"demo: planning {sc.name} ({len(debris.mesh.faces)} faces, {cfg['agents']['count']} agents) ...")
+    result = plan_formations(debris, cfg)
+    plan_d = result.plan.to_json()
+    plan_path = out / "plan.json"
+    say("demo: validating the best formation in MuJoCo (CoACD hulls take a while the first time) ...")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    no_gl = _gl_available()
+    from .sim.validate import ValidateOptions, run_validation
+
+    vcfg = _config(None, base=plan_d["config"])
+    opts = ValidateOptions(plan_path=str(plan_path), record=True, snapshot=no_gl is None,
+                           export_scene=str(out / "scene.xml"))
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(plan_path, plan_d)
+    if bar_on:
+        from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+        with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                      console=console, transient=True) as bar:
+            task = bar.add_task("validate: preparing (CoACD hulls)")
+            run = run_validation(plan_d, 0, vcfg, opts,
+                                 progress=lambda name: bar.update(task, description=f"validate: {name}"))
+    else:
+        run = run_validation(plan_d, 0, vcfg, opts)
+    rep = run.report.to_json()
+    write_json(out / "report.json", rep)
+    written = [plan_path, out / "report.json"]
+    if run.log is not None:
+        from .viz import record_validation
+
+        record_validation(out / "demo.rrd", run.log, rep)
+        written.append(out / "demo.rrd")
+    written += [Path(p) for p in run.exported]
+    if run.images:
+        from .sim.render import side_by_side, write_png
+
+        write_png(out / "snapshot.png", side_by_side([im for _, im in run.images]))
+        written.append(out / "snapshot.png")
+    seconds = time.perf_counter() - t0
+    extrapolated = any(b.get("extrapolated") for b in rep["burns"])
+    if json_out:
+        typer.echo(dumps({"scenario": sc.name, "passed": rep["passed"], "failures": rep["failures"],
+                          "extrapolated": extrapolated, "seconds": seconds,
+                          "files": [str(p) for p in written], "snapshot_skipped": no_gl}))
+    else:
+        best = plan_d["formations"][0]
+        m, b = best["metrics"], best["burn_forces"]
+        typer.echo(f"graspdebris demo: scenario {sc.name}: {sc.description}")
+        typer.echo(f"  debris: {sc.mesh.name}, {debris.mass:.6g} kg, "
+                   f"{' x '.join(f'{x:.3g}' for x in debris.mesh.extents)} m, mass properties: {debris.mass_method}")
+        typer.echo(f"  plan: {plan_d['search']['agents']} agents, objective {plan_d['objective']}, "
+                   f"{plan_d['search']['evaluations']} exact evaluations in {plan_d['search']['seconds']:.1f} s; best: "
+                   f"force closure {_fmt(m['force_closure'])}, eps Linf {_fmt(m['epsilon']['linf'])}, "
+                   f"task Linf {_fmt(m['task_quality']['linf'])}, max stack acceleration "
+                   f"{_fmt(b['max_acceleration'])} m/s^2")
+        typer.echo("  validation: " + validation_summary(rep).replace("\n", "\n  "))
+        if extrapolated:
+            typer.echo(f"  note: each burn was simulated for its first {DEMO_BURN_WINDOW:g} s at real thrust and "
+                       "slip/rotation extrapolated to its full length; --full simulates the whole burns")
+        if no_gl:
+            typer.echo(f"  note: no snapshot.png ({no_gl})")
+        typer.echo(f"  verdict: {'PASSED' if rep['passed'] else 'FAILED'} in {seconds:.0f} s")
+        typer.echo(f"  written: {', '.join(str(p) for p in written)}")
+        typer.echo(f"  look: rerun {out / 'demo.rrd'}   |   python -m mujoco.viewer --mjcf={out / 'scene.xml'}")
+    if strict and not rep["passed"]:
+        raise typer.Exit(1)
+
+
 def main() -> None:
     app()
 

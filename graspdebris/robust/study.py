@@ -133,6 +133,25 @@ def diverse_plan(mesh_path: str, debris, cfg, n_form: int, n_agents: int, seed: 
     }
 
 
+def make_study_plan(mesh, cfg, n_form: int, seed: int = 0, planned: int | None = None, units: str = "m",
+                    scale: float = 1.0) -> tuple[dict, tuple[str, ...]]:
+    """Load the mesh, take the planner's best ``planned`` formations (default a quarter of
+    ``n_form``, at least 1) and fill up with random ones: (plan dict, mesh warnings)."""
+    from ..geometry import load_debris
+
+    debris = load_debris(mesh, cfg, units, scale)
+    k = max(1, n_form // 4) if planned is None else int(planned)
+    best: list = []
+    if k > 0:
+        from ..planner.plan import plan_formations
+
+        res = plan_formations(debris, cfg.with_overrides({"planner": {"top": min(k, 100), "seed": int(seed)}}, "study"))
+        best = [(np.asarray(f.positions), np.asarray(f.normals)) for f in res.plan.formations][:k]
+    n_agents = int(cfg["agents"]["count"])
+    plan = diverse_plan(str(debris.path), debris, cfg, n_form, n_agents, seed, best, debris.units, debris.scale)
+    return plan, tuple(debris.warnings)
+
+
 @dataclass(frozen=True)
 class StudyResult:
     """formations : per formation {index, source, metrics (METRICS names), nominal_passed,

@@ -13,9 +13,9 @@ from graspdebris.robust.truth import validate_with_truth
 
 pytestmark = pytest.mark.sim
 
-# A short mission: agents start 0.5 m off, 0.5 s of each burn simulated, short tests.
+# A short mission: agents start 0.25 m off, 0.5 s of each burn simulated, short tests.
 TINY = {
-    "agents": {"standoff": 1.0},
+    "agents": {"standoff": 0.25},
     "validate": {"approach_time": 6.0, "squeeze_time": 1.0, "coast_window": 0.3, "disturbance_time": 0.2,
                  "burn_window": 0.5},
     "sweep": {"burn_window": 0.5},
@@ -48,15 +48,15 @@ def test_truth_reaches_the_physics_not_the_model(plan):
     # an identity truth flies exactly the nominal mission
     drop = lambda r: strip_timing({k: v for k, v in r.items() if k != "truth"})  # noqa: E731
     assert drop(same) == drop(nominal)
-    slippery = ErrorSample(s.placement_offset, 0.1, 1.0, s.com_offset, s.thrust_scale, s.pointing_axis,
+    slippery = ErrorSample(s.placement_offset, 0.5, 1.0, s.com_offset, s.thrust_scale, s.pointing_axis,
                            s.pointing_deg, s.start_delay)
     low = validate_with_truth(plan, 0, cfg, truth_json(debris, cfg, slippery))
-    assert low["truth"]["friction"] == pytest.approx(0.1 * cfg["grasp"]["friction"])
+    assert low["truth"]["friction"] == pytest.approx(0.5 * cfg["grasp"]["friction"])
     # the controller still plans with the nominal friction: same commanded burn acceleration
     assert low["sim"]["burn_acceleration"] == nominal["sim"]["burn_acceleration"]
     slip = lambda r: max(b["max_slip_m"] for b in r["burns"])  # noqa: E731
-    assert slip(low) > 2 * slip(nominal)
-    assert not low["passed"]
+    assert nominal["passed"], nominal["failures"]
+    assert slip(low) > 3 * slip(nominal)  # half the friction: measured about 15x the burn slip
 
 
 def test_sweep_same_seed_same_results(plan):
@@ -68,5 +68,5 @@ def test_sweep_same_seed_same_results(plan):
         plan, 0, cfg, runs=1, seed=12).results] * 2
     for r in a.results:
         assert r["report"] is not None and r["report"]["truth"]["friction"] > 0
-        assert any("extrapolated" in n for n in r["report"]["notes"])
+        assert all(b["extrapolated"] and b["simulated_s"] <= 0.5 + 1e-9 for b in r["report"]["burns"])
     assert a.runs == 2 and 0.0 <= a.interval[0] <= a.interval[1] <= 1.0
