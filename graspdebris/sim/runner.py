@@ -57,6 +57,7 @@ class PhaseStats:
     lost: list = field(default_factory=list)  # (time, agent)
     max_penetration: float = 0.0
     alloc_infeasible: int = 0
+    infeasible: list = field(default_factory=list)  # per tick: no admissible contact forces
 
 
 class FormationSim:
@@ -359,6 +360,7 @@ class FormationSim:
             ps.impulse_series.append(self.impulse.copy())
             ps.thrust_impulse_series.append(ps.thrust_impulse.copy())
             ps.max_rate = max(ps.max_rate, float(np.linalg.norm(st["w_d"])))
+            ps.infeasible.append(not ok)
             if not ok:
                 ps.alloc_infeasible += 1
             if thrusting:

@@ -21,7 +21,7 @@ from ..orbit import G0, graveyard_altitude, hohmann
 from .control import Gains
 from .hulls import Hulls, decompose
 from .report import BurnResult, CoastResult, DisturbanceResult, ValidationReport
-from .runner import PHASES, FormationSim, PhaseStats, Unstable
+from .runner import OBSERVER_TAU, PHASES, FormationSim, PhaseStats, Unstable
 from .scene import AgentLayout, compile_scene, export_scene, layout_agents
 from .simlog import LogBuffer, SimLog
 
@@ -412,7 +412,10 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
                         sim.dist_wrench = np.zeros(6)
                         ms = float(np.max(pd.slip)) if pd.slip else 0.0
                         mr = float(np.max(pd.formation_rotation)) if pd.formation_rotation else 0.0
-                        unres = pd.alloc_infeasible / max(pd.ticks, 1)
+                        # judged once the observer has seen the load (3 time constants, at most half the test)
+                        settled = np.asarray(pd.times) >= min(3 * OBSERVER_TAU, 0.5 * Td)
+                        flags = np.asarray(pd.infeasible, bool)[settled[: len(pd.infeasible)]]
+                        unres = float(flags.mean()) if len(flags) else 0.0
                         held = (ms <= lim["slip_m"] and mr <= lim["rotation_deg"] and not pd.lost
                                 and unres <= UNRESISTED_LIMIT)
                         dists.append(DisturbanceResult(kind, tuple(e.tolist()), mag, bool(held), ms, mr, len(pd.lost),

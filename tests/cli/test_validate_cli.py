@@ -1,0 +1,81 @@
+"""``graspdebris validate`` through the real CLI (CliRunner)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from graspdebris.cli import app
+from graspdebris.io import write_json
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))
+from validate_support import CUBE2_NRM, CUBE2_POS, CUBE6_NRM, CUBE6_POS, make_plan  # noqa: E402
+
+pytestmark = pytest.mark.sim
+runner = CliRunner()
+
+FAST = {"validate": {"burn_window": 1.0, "coast_window": 0.5, "disturbance_time": 0.3}}
+
+
+def _plan_file(tmp_path, cube_path, pos, nrm, over=None):
+    from validate_support import merge
+
+    plan, _ = make_plan(cube_path, pos, nrm, merge(FAST, over or {}))
+    p = tmp_path / "plan.json"
+    write_json(p, plan)
+    return p
+
+
+def test_validate_json_and_report(tmp_path, cube_path):
+    plan = _plan_file(tmp_path, cube_path, CUBE6_POS, CUBE6_NRM)
+    out = tmp_path / "report.json"
+    scene = tmp_path / "scene.xml"
+    res = runner.invoke(app, ["validate", str(plan), "--output", str(out), "--json", "--strict",
+                              "--export-scene", str(scene)])
+    assert res.exit_code == 0, res.output
+    rep = json.loads(res.stdout)
+    assert rep["passed"] is True and rep["plan"] == str(plan)
+    assert json.loads(out.read_text()) == rep
+    import mujoco
+
+    assert mujoco.MjModel.from_xml_path(str(scene)).nbody == 8
+
+
+def test_failed_validation_exit_codes(tmp_path, cube_path):
+    plan = _plan_file(tmp_path, cube_path, CUBE2_POS, CUBE2_NRM, {"validate": {"disturbance_time": 1.0}})
+    out = tmp_path / "r.json"
+    res = runner.invoke(app, ["validate", str(plan), "--output", str(out)])
+    assert res.exit_code == 0, res.output  # the run completed: exit 0 even though it failed
+    assert "FAILED" in res.stdout and "disturbance torque +x" in res.stdout
+    res = runner.invoke(app, ["validate", str(plan), "--output", str(out), "--strict"])
+    assert res.exit_code == 1
+    assert json.loads(out.read_text())["passed"] is False
+
+
+def test_bad_inputs(tmp_path, cube_path):
+    plan = _plan_file(tmp_path, cube_path, CUBE6_POS, CUBE6_NRM)
+    out = tmp_path / "never.json"
+    res = runner.invoke(app, ["validate", str(tmp_path / "missing.json"), "--output", str(out)])
+    assert res.exit_code == 1 and "missing.json" in res.stderr and "Traceback" not in res.output
+    res = runner.invoke(app, ["validate", str(plan), "--index", "3", "--output", str(out)])
+    assert res.exit_code == 1 and "out of range" in res.stderr
+    res = runner.invoke(app, ["validate", str(plan), "--record", str(tmp_path / "x.txt"), "--output", str(out)])
+    assert res.exit_code == 2 and ".rrd" in res.stderr
+    # the plan's mesh changed: say so
+    data = json.loads(plan.read_text())
+    changed = tmp_path / "changed.stl"
+    changed.write_bytes(cube_path.read_bytes() + b"\n")
+    data["mesh"] = str(changed)
+    write_json(plan, data)
+    res = runner.invoke(app, ["validate", str(plan), "--output", str(out)])
+    assert res.exit_code == 1 and "mesh changed" in res.stderr
+    # --mesh pointing at a copy of the original works past the check (then --index out of range)
+    copy = tmp_path / "copy.stl"
+    copy.write_bytes(cube_path.read_bytes())
+    res = runner.invoke(app, ["validate", str(plan), "--mesh", str(copy), "--index", "5", "--output", str(out)])
+    assert res.exit_code == 1 and "out of range" in res.stderr
+    assert not out.exists()
