@@ -682,6 +682,127 @@ def demo(
         raise typer.Exit(1)
 
 
+DEMO_BURN_WINDOW = 30.0  # s of each burn the demo simulates (the rest is extrapolated)
+DEMO_TIME_LIMIT = 60.0  # s of planning search the demo allows
+DEMO_MAX_EVALUATIONS = 400  # exact metric evaluations of the demo's search
+
+
+def _gl_available() -> str | None:
+    """None when offscreen rendering works here, else why not (one line)."""
+    from .errors import SimulationError
+    from .sim.render import _gl_context
+
+    try:
+        _gl_context(64, 64)
+    except SimulationError as e:
+        return str(e)
+    return None
+
+
+@app.command()
+@_handle
+def demo(
+    output_dir: Path = typer.Option(Path("graspdebris-demo"), "--output-dir", "-o", help="Folder for every output."),
+    scenario: Optional[str] = typer.Option(None, "--scenario", help="Bundled scenario (default: the default one)."),
+    full: bool = typer.Option(False, "--full", help="Simulate the burns at their real length (minutes of wall time)."),
+    json_out: bool = typer.Option(False, "--json", help="Print a JSON summary on stdout."),
+    strict: bool = typer.Option(False, "--strict", help="Exit 1 when the validation fails."),
+):
+    """Plan and validate a bundled scenario end to end: plan.json, report.json, demo.rrd, scene.xml, snapshot.png."""
+    import time
+
+    from .geometry import load_debris
+    from .io import dumps, write_json
+    from .planner.plan import plan_formations
+    from .scenarios import get_scenario
+
+    sc = get_scenario(scenario)
+    out = Path(output_dir)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--output-dir {out}: exists and is not a folder")
+    t0 = time.perf_counter()
+    over: dict = {"planner": {"time_limit": DEMO_TIME_LIMIT, "max_evaluations": DEMO_MAX_EVALUATIONS}}
+    if not full:
+        over["validate"] = {"burn_window": DEMO_BURN_WINDOW}
+    cfg = sc.load_config(overrides=over)
+    debris = load_debris(sc.mesh, cfg, sc.units, sc.scale)
+    _warn(debris.warnings)
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    bar_on = not json_out and console.is_terminal
+    say = (lambda text: console.print(f"[dim]{text}[/dim]")) if bar_on else (lambda text: None)
+    say(f"demo: planning {sc.name} ({len(debris.mesh.faces)} faces, {cfg['agents']['count']} agents) ...")
+    result = plan_formations(debris, cfg)
+    plan_d = result.plan.to_json()
+    plan_path = out / "plan.json"
+    say("demo: validating the best formation in MuJoCo (CoACD hulls take a while the first time) ...")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    no_gl = _gl_available()
+    from .sim.validate import ValidateOptions, run_validation
+
+    vcfg = _config(None, base=plan_d["config"])
+    opts = ValidateOptions(plan_path=str(plan_path), record=True, snapshot=no_gl is None,
+                           export_scene=str(out / "scene.xml"))
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(plan_path, plan_d)
+    if bar_on:
+        from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+        with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                      console=console, transient=True) as bar:
+            task = bar.add_task("validate: preparing (CoACD hulls)")
+            run = run_validation(plan_d, 0, vcfg, opts,
+                                 progress=lambda name: bar.update(task, description=f"validate: {name}"))
+    else:
+        run = run_validation(plan_d, 0, vcfg, opts)
+    rep = run.report.to_json()
+    write_json(out / "report.json", rep)
+    written = [plan_path, out / "report.json"]
+    if run.log is not None:
+        from .viz import record_validation
+
+        record_validation(out / "demo.rrd", run.log, rep)
+        written.append(out / "demo.rrd")
+    exported = [Path(p) for p in run.exported]
+    meshes = [p for p in exported if p.suffix.lower() != ".xml"]
+    written += [p for p in exported if p.suffix.lower() == ".xml"]
+    if run.images:
+        from .sim.render import side_by_side, write_png
+
+        write_png(out / "snapshot.png", side_by_side([im for _, im in run.images]))
+        written.append(out / "snapshot.png")
+    seconds = time.perf_counter() - t0
+    extrapolated = any(b.get("extrapolated") for b in rep["burns"])
+    if json_out:
+        typer.echo(dumps({"scenario": sc.name, "passed": rep["passed"], "failures": rep["failures"],
+                          "extrapolated": extrapolated, "seconds": seconds,
+                          "files": [str(p) for p in written + meshes], "snapshot_skipped": no_gl}))
+    else:
+        best = plan_d["formations"][0]
+        m, b = best["metrics"], best["burn_forces"]
+        typer.echo(f"graspdebris demo: scenario {sc.name}: {sc.description}")
+        typer.echo(f"  debris: {sc.mesh.name}, {debris.mass:.6g} kg, "
+                   f"{' x '.join(f'{x:.3g}' for x in debris.mesh.extents)} m, mass properties: {debris.mass_method}")
+        typer.echo(f"  plan: {plan_d['search']['agents']} agents, objective {plan_d['objective']}, "
+                   f"{plan_d['search']['evaluations']} exact evaluations in {plan_d['search']['seconds']:.1f} s; best: "
+                   f"force closure {_fmt(m['force_closure'])}, eps Linf {_fmt(m['epsilon']['linf'])}, "
+                   f"task Linf {_fmt(m['task_quality']['linf'])}, max stack acceleration "
+                   f"{_fmt(b['max_acceleration'])} m/s^2")
+        typer.echo("  validation: " + validation_summary(rep).replace("\n", "\n  "))
+        if extrapolated:
+            typer.echo(f"  note: each burn was simulated for its first {DEMO_BURN_WINDOW:g} s at real thrust and "
+                       "slip/rotation extrapolated to its full length; --full simulates the whole burns")
+        if no_gl:
+            typer.echo(f"  note: no snapshot.png ({no_gl})")
+        typer.echo(f"  verdict: {'PASSED' if rep['passed'] else 'FAILED'} in {seconds:.0f} s")
+        hulls = f" (+ {len(meshes)} hull meshes in {meshes[0].parent})" if meshes else ""
+        typer.echo(f"  written: {', '.join(str(p) for p in written)}{hulls}")
+        typer.echo(f"  look: rerun {out / 'demo.rrd'}   |   python -m mujoco.viewer --mjcf={out / 'scene.xml'}")
+    if strict and not rep["passed"]:
+        raise typer.Exit(1)
+
+
 def main() -> None:
     app()
 

@@ -397,3 +397,26 @@ def test_validate_index_out_of_range(corpus, tmp_path):
     out = tmp_path / "report.json"
     r, s = run(["validate", corpus["plan.json"], "--index", "4", "--output", out])
     check(r, s, 1, "4", out)
+
+
+# --- demo ---------------------------------------------------------------------------------
+
+
+def test_demo_unknown_scenario(tmp_path):
+    out = tmp_path / "demo"
+    r, s = run(["demo", "--scenario", "nope", "--output-dir", out])
+    check(r, s, 2, "unknown scenario 'nope' (known: ldef", out)
+
+
+def test_demo_output_dir_is_a_file(corpus, tmp_path):
+    f = tmp_path / "taken"
+    f.write_text("x")
+    r, s = run(["demo", "--output-dir", f])
+    check(r, s, 2, "--output-dir", None)
+    assert f.read_text() == "x"
+
+
+def test_scenario_usage_on_plan_and_validate(corpus, tmp_path):
+    out = tmp_path / "plan.json"
+    r, s = run(["plan", "--scenario", "", "--output", out])
+    check(r, s, 2, "unknown scenario", out)
