@@ -165,6 +165,38 @@ def l1_throughput(n: int = 400) -> dict:
             "surrogate_evals_per_s_batched": n / dts}
 
 
+def objective_rankings(n: int = 60) -> dict:
+    """How the acceleration objective ranks formations against Li-Sastry and Strandberg-
+    Wahlberg (Linf) on LDEF: Spearman rank correlations over random force-closure formations,
+    and the overlap of their top 10%."""
+    from scipy.stats import spearmanr
+
+    cfg = load_config(data_dir("configs") / "ldef.toml")
+    d = load_debris(data_dir("models") / "debris" / "orbiter_LDEF.obj", cfg)
+    c = generate_candidates(d, cfg, np.random.default_rng(0))
+    W = candidate_wrenches(c, cfg["grasp"], d.rho)
+    ex = {o: ExactObjective(d, cfg, o, c, W) for o in ("acceleration", "task", "disturbance", "epsilon_linf")}
+    rng = np.random.default_rng(9)
+    vals = {o: [] for o in ex}
+    while len(vals["task"]) < n:
+        f = random_formation(c.compatible, 4, rng)
+        closure, eps = ex["epsilon_linf"].evaluate(f)
+        if not closure:
+            continue
+        vals["epsilon_linf"].append(eps)
+        for o in ("acceleration", "task", "disturbance"):
+            vals[o].append(ex[o].evaluate(f)[1])
+    V = {o: np.array(v) for o, v in vals.items()}
+    k = max(1, n // 10)
+    top = {o: set(np.argsort(-v)[:k]) for o, v in V.items()}
+    out = {"formations": n}
+    for a, b in (("acceleration", "task"), ("acceleration", "disturbance"), ("acceleration", "epsilon_linf"),
+                 ("task", "disturbance"), ("task", "epsilon_linf")):
+        out[f"spearman_{a}_{b}"] = float(spearmanr(V[a], V[b])[0])
+        out[f"top10_overlap_{a}_{b}"] = len(top[a] & top[b]) / k
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="smaller budgets, one seed")
@@ -197,6 +229,11 @@ def main() -> int:
         print(f"[4] exact L1 evaluations/s: {t['evals_per_s_random_formations']:.0f} on random formations "
               f"({t['closure_fraction']:.0%} closure), {t['evals_per_s_closure_only']:.0f} closure-only; "
               f"surrogate batched {t['surrogate_evals_per_s_batched']:.0f}/s", flush=True)
+        out["rankings"] = rk = objective_rankings(30 if q else 60)
+        print("[5] rank correlation on LDEF (" + str(rk["formations"]) + " random closure formations): "
+              + ", ".join(f"{k[9:]} {v:.2f}" for k, v in rk.items() if k.startswith("spearman")), flush=True)
+        print("    top-10% overlap: " + ", ".join(f"{k[14:]} {v:.2f}" for k, v in rk.items()
+                                                  if k.startswith("top10")), flush=True)
     if args.json:
         args.json.write_text(json.dumps(out, indent=2, default=float))
     return 0

@@ -206,7 +206,8 @@ class Surrogate:
                 self.terms.append((w, "rays", task.gws, D, [(wk, Z @ r) for wk, r in rays if wk > 0]))
             elif name == "acceleration":
                 r = np.concatenate([BURN_AXIS, np.zeros(3)])
-                # the push per unit of the total agent thrust: the LP's scale is mass-free
+                # proxy of the burn LP: the largest pure +y force (zero torque) in the Linf GWS,
+                # i.e. with every agent's contact force bounded by one unit
                 self.terms.append((w, "rays", "linf", D, [(1.0, Z @ r)]))
         self.count = 0
 

@@ -131,7 +131,12 @@ def plan_formations(
         if n > cands.n_feasible:
             break
         left = max(limit - (time.perf_counter() - t0), 1e-3)
-        res = run_search(debris, cfg, cands, n, objective, np.random.default_rng([seed, n]), left, progress)
+        try:
+            res = run_search(debris, cfg, cands, n, objective, np.random.default_rng([seed, n]), left, progress)
+        except PlanningError:
+            if auto_agents and searches:  # no room for n agents: the smaller counts stand
+                break
+            raise
         searches[n] = res
         b = res.best[0]
         auto_log.append({"agents": n, "force_closure": b.closure, "value": b.value})
