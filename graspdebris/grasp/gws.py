@@ -22,6 +22,10 @@ DIM = 6
 CLOSURE_TOL = 1e-9
 _REL_TOL = 1e-11  # support-vs-facet tightness, relative to the wrench scale
 _SHRINK = 1e-10  # random inward shrink of inner-hull points (general position for qhull)
+# Incremental qhull (5-10x faster here than rebuilding every step). Only on shrunk points:
+# unshrunk Minkowski-sum points are degenerate, and a qhull topology error inside scipy's
+# add_points exits the process. scripts/bench_metrics.py --stress runs it on many hard sets.
+_INCREMENTAL = True
 
 
 def safe_hull(points: np.ndarray) -> ConvexHull | None:
@@ -132,10 +136,12 @@ class _InnerHull:
             return
         for opt in self._OPTIONS[start:]:
             try:
-                # never incremental: a qhull error inside scipy's add_points calls exit()
-                # (exit code 7, qh_ERRtopology) instead of raising QhullError
-                self.hull = ConvexHull(self.points, qhull_options=opt)
-                self.incremental = False
+                # scipy's incremental add_points ends the process (exit code 7,
+                # qh_ERRtopology) on a qhull topology error instead of raising: only use it
+                # on shrunk points (general position, no merges), see _INCREMENTAL
+                inc = _INCREMENTAL and self._shrink > 0
+                self.hull = ConvexHull(self.points, incremental=inc, qhull_options=opt)
+                self.incremental = inc
                 return
             except (QhullError, ValueError):
                 continue
@@ -156,11 +162,12 @@ class _InnerHull:
         if not fresh:
             return 0
         fresh = np.array(fresh)
+        shrunk = self._perturb(fresh)
         self.exact_points = np.vstack([self.exact_points, fresh])
-        self.points = np.vstack([self.points, self._perturb(fresh)])
+        self.points = np.vstack([self.points, shrunk])
         if self.hull is not None and self.incremental:
             try:
-                self.hull.add_points(fresh)
+                self.hull.add_points(shrunk)
                 return len(fresh)
             except (QhullError, ValueError):
                 pass

@@ -1,8 +1,9 @@
 """Exact volume of the Linf GWS without its explicit hull (a regular mixed subdivision).
 
 The Linf GWS is P = sum_i P_i, P_i = conv({0} U {w_ij}). For hard and frictionless
-contacts every P_i spans at most 3 dimensions: P_i = M_i K_i with M_i (6, e_i) orthonormal
-and K_i a polytope in R^e_i (a pyramid over the cone-edge polygon for hard contacts).
+contacts every P_i spans at most 3 dimensions (soft contacts: 4): P_i = M_i K_i with M_i
+(6, e_i) orthonormal and K_i a polytope in R^e_i (a pyramid over the cone-edge polygon for
+hard contacts).
 A generic linear lifting c_i of each summand induces a regular mixed subdivision of P
 (Huber & Sturmfels 1995, "A polyhedral method for solving sparse polynomial systems",
 Math. Comp. 64): its cells are M_1 F_1 + ... + M_n F_n for faces F_i of K_i with
@@ -27,8 +28,9 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 DIM = 6
-MAX_SUMMAND_DIM = 3
+MAX_SUMMAND_DIM = 4
 _CHUNK = 40000
+MAX_CANDIDATES = 600_000
 
 
 @dataclass
@@ -177,9 +179,20 @@ def _cells_volume(summands, c, scale: float) -> tuple[float, bool]:
     return total, True
 
 
-def linf_volume(W: np.ndarray, seed: int = 0) -> float | None:
-    """Exact volume of the Linf GWS of W (n, k, 6); None if a summand spans more than 3
-    dimensions (soft contacts), where this method does not apply."""
+def candidate_count(summands) -> int:
+    """Number of face tuples (linear solves) one lifting enumerates."""
+    dims = [[0] + [d for d in sorted(f.by_dim) if d > 0] for _, f in summands]
+    total = 0
+    for sig in itertools.product(*dims):
+        if sum(sig) == DIM:
+            total += int(np.prod([len(summands[i][1].by_dim[d][4]) for i, d in enumerate(sig) if d > 0]))
+    return total
+
+
+def linf_volume(W: np.ndarray, seed: int = 0, max_candidates: int = MAX_CANDIDATES) -> float | None:
+    """Exact volume of the Linf GWS of W (n, k, 6); None where this method does not apply
+    (a summand spanning more than 4 dimensions) or would enumerate more than
+    ``max_candidates`` face tuples (about 2e5 for hard 4 x 8, 0.5 s; soft 4 x 8 is 3e7)."""
     W = np.asarray(W, dtype=float)
     scale = float(np.abs(W).max()) if W.size else 0.0
     if scale == 0.0:
@@ -193,6 +206,8 @@ def linf_volume(W: np.ndarray, seed: int = 0) -> float | None:
             summands.append(sf)
     if not summands or sum(max(f.by_dim) for _, f in summands) < DIM:
         return 0.0
+    if candidate_count(summands) > max_candidates:
+        return None
     rng = np.random.default_rng(seed)
     for _ in range(6):
         c = [rng.normal(size=M.shape[1]) * scale for M, _ in summands]

@@ -25,7 +25,7 @@ from .gws import (
 from .linf_volume import linf_volume
 
 LINF_VOLUME_MAX_CONTACTS = 4
-LINF_EXPLICIT_MAX_POINTS = 20000
+LINF_EXPLICIT_MAX_POINTS = 1000
 
 
 def _sqrtm_spd(Q: np.ndarray) -> np.ndarray:
