@@ -76,3 +76,53 @@ def test_scenarios_json():
     assert [x["default"] for x in rows] == [True, False, False, False]
     ds1 = rows[2]
     assert ds1["mass_kg"] == 490.0 and ds1["agent_max_thrust_n"] == 10.0 and ds1["allow_thin"] is False
+
+
+# --- end to end on every shared mesh (slow: minutes; run with -m slow) --------------------
+
+E2E_FAST = """
+[planner]
+max_evaluations = 150
+time_limit = 60.0
+top = 1
+[validate]
+burn_window = 5.0
+coast_window = 1.0
+disturbance_time = 1.0
+"""
+
+SRB_TOML = """
+# Space Shuttle SRB casing as a rocket body (no bundled scenario): 10 t for this test
+[debris]
+mass = 10000.0
+[agents]
+count = 4
+max_thrust = 50.0
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NAMES + ["srb"])
+def test_plan_and_validate_every_shared_mesh(tmp_path, name):
+    fast = tmp_path / "fast.toml"
+    fast.write_text(E2E_FAST)
+    plan = tmp_path / "plan.json"
+    if name == "srb":
+        from graspdebris.resources import data_dir
+
+        cfg = tmp_path / "srb.toml"
+        cfg.write_text(SRB_TOML.replace("[agents]", E2E_FAST + "[agents]", 1))
+        args = ["plan", data_dir("models") / "debris" / "orbiter_Atlantis_SRB.obj", "--config", cfg]
+    else:
+        args = ["plan", "--scenario", name, "--config", fast]
+    r = runner.invoke(app, [str(a) for a in args] + ["--output", str(plan), "--json"])
+    assert r.exit_code == 0, r.output
+    p = json.loads(plan.read_text())
+    best = p["formations"][0]
+    assert best["metrics"]["force_closure"] is True
+    report = tmp_path / "report.json"
+    v = runner.invoke(app, ["validate", str(plan), "--output", str(report), "--json"])
+    assert v.exit_code == 0, v.output
+    rep = json.loads(report.read_text())
+    assert rep["formation_index"] == 0 and len(rep["burns"]) == 2
+    assert isinstance(rep["passed"], bool)

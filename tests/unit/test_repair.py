@@ -137,3 +137,17 @@ def test_orientation_keeps_vertices_and_face_count():
     assert len(out.faces) == len(m.faces)
     # the same triangles, maybe rewound
     np.testing.assert_array_equal(np.sort(out.faces, axis=1), np.sort(m.faces, axis=1))
+
+
+def test_triangle_soup_each_face_its_own_part():
+    """No shared vertices at all (an STL soup before merging): every face decided by visibility."""
+    s = trimesh.creation.icosphere(subdivisions=2)
+    tri = s.triangles.reshape(-1, 3)
+    faces = np.arange(len(tri)).reshape(-1, 3)
+    rng = np.random.default_rng(5)
+    flip = rng.random(len(faces)) < 0.5
+    faces[flip] = faces[flip][:, ::-1]
+    soup = trimesh.Trimesh(tri, faces, process=False)
+    out, rep = orient_outward(soup)
+    assert rep.parts == len(faces) and rep.closed_parts == 0
+    assert (_away_from(out, np.zeros(3)) > 0).all()
