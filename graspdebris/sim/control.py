@@ -77,11 +77,11 @@ class Allocator:
         self.infeasible = 0
 
     def _in_cones(self, f: np.ndarray, f_min: float) -> bool:
-        fn = np.einsum("nd,nd->n", f, self.d)
-        ft = np.linalg.norm(f - fn[:, None] * self.d, axis=1)
         # the LP sits on the margin cone; its linear corrections may use half the remaining slack
         loose = 0.5 * (1.0 + self.margin) * self.mu
-        return bool(np.all(fn >= 0.5 * f_min - 1e-9) and np.all(ft <= loose * fn + 1e-9))
+        fn = (f * self.d).sum(axis=1)
+        ft2 = (f * f).sum(axis=1) - fn * fn
+        return bool((fn >= 0.5 * f_min - 1e-9).all() and (ft2 <= (loose * fn) ** 2 + 1e-12).all())
 
     def _fits(self, f: np.ndarray, agent_accel) -> bool:
         af = 0.0 if agent_accel is None else self.agent_mass * np.asarray(agent_accel, float)
@@ -176,7 +176,8 @@ class Gains:
 
 def debris_torque_cmd(R_d, w_d, R_ref, inertia_b, g: Gains) -> np.ndarray:
     """PD torque (body frame) on the debris attitude towards R_ref; w_d in world."""
-    e = _vee_err(R_ref[None], R_d[None])[0]  # world
+    E = R_ref @ R_d.T
+    e = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])  # world
     tau_w = -g.kd_datt * w_d + g.kp_datt * e
     return inertia_b @ (R_d.T @ tau_w)
 

@@ -105,6 +105,7 @@ class FormationSim:
         self.wi = self.vi + 3
         dd = scene.debris_dof
         self._qc = self.d.qfrc_constraint[dd : dd + 3]
+        self._xpos, self._xmat, self._qvel = self.d.xpos, self.d.xmat, self.d.qvel  # views, valid for the data
         self.impulse = np.zeros(3)  # running sum over steps of the contact force on the debris (world), N
         self.body_mass = self.m.body_mass.copy()
         self.bodies = np.concatenate([[scene.debris_body], scene.agent_bodies])
@@ -112,21 +113,24 @@ class FormationSim:
         self.last_thrust = np.zeros((self.n, 3))
         self.last_force = np.zeros((self.n, 3))
         self.last_a_stack = np.zeros(3)
+        self._cw_debris = np.zeros(3)
         self.f_ext = np.zeros(3)  # observer estimate of the external force on the debris (world)
         self.tau_ext = np.zeros(3)  # ... and of the external torque (body frame)
         mujoco.mj_forward(self.m, self.d)
 
     # --- state ------------------------------------------------------------------------
     def state(self) -> dict:
-        d, s = self.d, self.s
+        s = self.s
         db = s.debris_body
-        R_d = d.xmat[db].reshape(3, 3).copy()
-        p_d = d.xpos[db].copy()
-        qv = d.qvel
-        v_d = qv[s.debris_dof : s.debris_dof + 3].copy()
-        w_d = R_d @ qv[s.debris_dof + 3 : s.debris_dof + 6]
-        p_a = d.xpos[s.agent_bodies]
-        R_a = d.xmat[s.agent_bodies].reshape(-1, 3, 3)
+        xm = self._xmat
+        R_d = xm[db].reshape(3, 3).copy()
+        p_d = self._xpos[db].copy()
+        qv = self._qvel
+        dd = s.debris_dof
+        v_d = qv[dd : dd + 3].copy()
+        w_d = R_d @ qv[dd + 3 : dd + 6]
+        p_a = self._xpos[s.agent_bodies]
+        R_a = xm[s.agent_bodies].reshape(-1, 3, 3)
         v_a = qv[self.vi]
         w_a = np.einsum("nij,nj->ni", R_a, qv[self.wi])
         arm = R_a[:, :, 2] * s.layout.pad_offset
@@ -134,8 +138,8 @@ class FormationSim:
         rel = c - p_d
         pad_b = rel @ R_d
         vrel = v_a + cross(w_a, arm) - v_d - cross(w_d[None], rel)
-        return dict(R_d=R_d, p_d=p_d, v_d=v_d, w_d=w_d, p_a=p_a, R_a=R_a, v_a=v_a, w_a=w_a, c=c, pad_b=pad_b,
-                    vrel=vrel)
+        return {"R_d": R_d, "p_d": p_d, "v_d": v_d, "w_d": w_d, "p_a": p_a, "R_a": R_a, "v_a": v_a, "w_a": w_a,
+                "c": c, "pad_b": pad_b, "vrel": vrel}
 
     def contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """present (n,) bool, min distance (n,) m, contact point (n, 3) world, outward normal (n, 3)."""
@@ -160,10 +164,12 @@ class FormationSim:
         cd = con.dist[:nc]
         cp = con.pos[:nc]
         idx = np.where(ok)[0]
-        present[agent[idx]] = True
-        np.minimum.at(dist, agent[idx], cd[idx])
-        pos[agent[idx]] = cp[idx]
-        nrm[agent[idx]] = fr[idx]
+        idx = idx[np.argsort(-cd[idx], kind="stable")]  # deepest last: it wins the assignments
+        ai = agent[idx]
+        present[ai] = True
+        dist[ai] = cd[idx]
+        pos[ai] = cp[idx]
+        nrm[ai] = fr[idx]
         return present, dist, pos, nrm
 
     def contact_forces(self) -> np.ndarray:
@@ -186,7 +192,9 @@ class FormationSim:
         d, s = self.d, self.s
         pos = d.xipos[self.bodies]
         vel = np.vstack([st["v_d"][None], st["v_a"]])
-        cw = cw_acceleration(pos, vel, self.nmot) * self.body_mass[self.bodies][:, None]
+        acc = cw_acceleration(pos, vel, self.nmot)
+        self._cw_debris = acc[0]
+        cw = acc * self.body_mass[self.bodies][:, None]
         xf = d.xfrc_applied
         xf[s.debris_body, :3] = cw[0] + self.dist_wrench[:3]
         xf[s.debris_body, 3:] = self.dist_wrench[3:]
@@ -246,7 +254,7 @@ class FormationSim:
         g = self.g
         R_d = st["R_d"]
         dd = self.s.debris_dof
-        a_meas = self.d.qacc[dd : dd + 3] - cw_acceleration(st["p_d"], st["v_d"], self.nmot)
+        a_meas = self.d.qacc[dd : dd + 3] - self._cw_debris
         F_w = self.M * a_w
         if pos_ref is not None:
             F_w = F_w - self.M * (g.kp_dpos * (st["p_d"] - pos_ref) + g.kd_dpos * st["v_d"])
@@ -274,7 +282,7 @@ class FormationSim:
     # --- stepping ---------------------------------------------------------------------
     def _check(self, dist_min: float) -> None:
         d = self.d
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if not np.isfinite(d.qpos.sum() + d.qvel.sum()):  # a NaN or inf anywhere poisons the sum
             raise Unstable(f"state became non-finite at t = {self.t:.3f} s")
         if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             raise Unstable(f"MuJoCo reported bad accelerations (reset) at t = {self.t:.3f} s")
@@ -335,6 +343,7 @@ class FormationSim:
                 T = self._approach_cmd(st, tp, *approach)
                 ok = True
             else:
+                self._cw_debris = cw_acceleration(st["p_d"], st["v_d"], self.nmot)
                 a_w = accel(tp, (self.impulse - imp0) * self.dt / self.M) if accel is not None else zero3
                 fm = f_min(tp) if callable(f_min) else f_min
                 T, ok = self._hold_cmd(st, a_w, fm, R_ref, pos_ref, observer)
@@ -354,12 +363,14 @@ class FormationSim:
                 slip = np.nan_to_num(slip)
             ps.slip.append(slip)
             ps.times.append(tp)
-            ps.rotation.append(rotation_angle_deg(st["R_d"] @ R_ref.T))
+            c_rot = 0.5 * (float(np.einsum("ij,ij->", st["R_d"], R_ref)) - 1.0)  # cos of the angle
+            ps.rotation.append(float(np.degrees(np.arccos(min(1.0, max(-1.0, c_rot))))))
             if observer:  # debris vs the formation: the pads' fit, and the attitude the formation holds
                 ps.formation_rotation.append(max(_kabsch_deg(self.hold_b, st["pad_b"]), ps.rotation[-1]))
             ps.impulse_series.append(self.impulse.copy())
             ps.thrust_impulse_series.append(ps.thrust_impulse.copy())
-            ps.max_rate = max(ps.max_rate, float(np.linalg.norm(st["w_d"])))
+            w_d = st["w_d"]
+            ps.max_rate = max(ps.max_rate, float(np.sqrt(w_d @ w_d)))
             ps.infeasible.append(not ok)
             if not ok:
                 ps.alloc_infeasible += 1
@@ -374,9 +385,10 @@ class FormationSim:
                 for i in np.where(newly)[0]:
                     ps.lost.append((round(tp - (loss_ticks - 1) * tick_dt, 4), int(i)))
                 lost_flag |= newly
-            if np.any(present):
-                ps.max_penetration = max(ps.max_penetration, float(-np.min(dist[present])))
-            self._check(float(np.min(dist[present])) if np.any(present) else 0.0)
+            dmin = float(dist.min())  # inf where no pad touches
+            if dmin < 0.0:
+                ps.max_penetration = max(ps.max_penetration, -dmin)
+            self._check(min(dmin, 0.0))
             if self.log is not None and (self.steps // self.K) % self.log_every == 0:
                 self.log.add(self.t, name, st, T, self.contact_forces(), slip, self.impulse * self.dt / self.M,
                              self.tmax)

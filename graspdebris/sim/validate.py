@@ -462,7 +462,7 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
     sim_info = {
         "timestep": float(cfg["sim"]["timestep"]),
         "steps": int(sim.steps),
-        "simulated_s": float(sim.t),
+        "simulated_s": float(sim.steps * sim.dt),  # all phases and tests (each test restarts the clock)
         "wall_s": float(time.perf_counter() - wall0),
         "control_rate": float(v["control_rate"]),
         "lp_solves": int(sim.alloc.solves) if sim.alloc else 0,

@@ -1,0 +1,144 @@
+"""Validation speed: physics-only vs the full controlled loop, real-time factor, CoACD cache.
+
+    python scripts/bench_validate.py [--seconds S]
+
+Measured in one run on this machine:
+* physics only: ``mj_step`` of the squeezed formation scene (contacts active), no controller;
+* full validate loop: the same scene and state through ``FormationSim.run_phase`` (burn mode:
+  allocation, attitude loops, CW forces, dv integral, slip/contact metrics at the control rate);
+  the controller overhead ratio = physics-only steps/s over full-loop steps/s (target <= 2);
+* real-time factor = simulated seconds per wall second of the full loop, for 4 and 8 agents on
+  the LDEF scenario mesh (CoACD hulls) and on a cube;
+* CoACD cold (empty cache) vs cached on the LDEF mesh.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import trimesh
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from graspdebris.config import load_config  # noqa: E402
+from graspdebris.geometry import load_debris  # noqa: E402
+from graspdebris.geometry.debris import file_sha256  # noqa: E402
+from graspdebris.io import Formation, Plan  # noqa: E402
+from graspdebris.sim.control import Gains  # noqa: E402
+from graspdebris.sim.hulls import decompose  # noqa: E402
+from graspdebris.sim.runner import FormationSim  # noqa: E402
+from graspdebris.sim.scene import compile_scene  # noqa: E402
+from graspdebris.sim.validate import _ramp, prepare  # noqa: E402
+
+LDEF = ROOT / "models" / "debris" / "orbiter_LDEF.obj"
+
+
+def ring_formation(debris, n: int):
+    """n contacts on the mesh where rays from the centre of mass hit it, spread in azimuth around the
+    debris' longest axis, alternating up and down along it (a force-closure-ish ring)."""
+    mesh = debris.mesh
+    c = debris.center_of_mass
+    ax = int(np.argmax(mesh.extents))
+    others = [i for i in range(3) if i != ax]
+    pos, nrm = [], []
+    for k in range(n):
+        phi = 2 * np.pi * k / n
+        d = np.zeros(3)
+        d[others[0]], d[others[1]] = np.cos(phi), np.sin(phi)
+        d[ax] = 0.35 * (1 if k % 2 else -1)
+        d /= np.linalg.norm(d)
+        locs, _, tri = mesh.ray.intersects_location([c], [d], multiple_hits=True)
+        far = np.argmax(np.linalg.norm(locs - c, axis=1))
+        pos.append(locs[far])
+        nrm.append(mesh.face_normals[tri[far]])
+    return np.array(pos), np.array(nrm)
+
+
+def squeezed_sim(mesh_path, n_agents, mass, over=None):
+    cfg = load_config(overrides={"debris": {"mass": mass}, "agents": {"count": n_agents, "standoff": 0.5},
+                                 "validate": {"approach_time": 12.0}, **(over or {})})
+    debris = load_debris(mesh_path, cfg)
+    pos, nrm = ring_formation(debris, n_agents)
+    plan = Plan(str(mesh_path), file_sha256(mesh_path), "m", 1.0, cfg.to_dict(), 0, "task",
+                (Formation(pos, nrm),)).to_json()
+    prep = prepare(plan, 0, cfg)
+    sc = compile_scene(prep.debris, prep.hulls, prep.layout, cfg)
+    sim = FormationSim(sc, prep.debris, cfg, Gains())
+    v = cfg["validate"]
+    sim.run_phase("approach", v["approach_time"], "approach", stop_when_touched=True,
+                  approach=(v["approach_time"], cfg["agents"]["standoff"], v["min_normal_force"]))
+    sim.make_allocator(v["friction_margin"], 10.0)
+    sim.run_phase("squeeze", 2.0, "hold", f_min=v["preload"])
+    sim.recentre()
+    return sim, len(prep.hulls)
+
+
+def bench_scene(name, mesh_path, n_agents, mass, seconds):
+    sim, nh = squeezed_sim(mesh_path, n_agents, mass)
+    touched = int(sim.touched.sum())
+    saved = sim.save()
+    steps = int(seconds / sim.dt)
+    # physics only, from the squeezed state (xfrc_applied from the last control step kept)
+    t0 = time.perf_counter()
+    mujoco.mj_step(sim.m, sim.d, steps)
+    phys = steps / (time.perf_counter() - t0)
+    sim.restore(saved)
+    # the full loop: a burn at a modest acceleration
+    s0, t0 = sim.steps, time.perf_counter()
+    sim.run_phase("burn1", seconds, "hold", accel=_ramp(0.002, 1.0, None), f_min=0.5, thrusting=True, rehold=True)
+    wall = time.perf_counter() - t0
+    full = (sim.steps - s0) / wall
+    print(f"{name:<22} agents {n_agents:>2} (touched {touched})  hulls {nh:>2}  physics-only {phys:>8.0f} steps/s  "
+          f"full loop {full:>7.0f} steps/s  overhead x{phys / full:4.2f}  real-time x{seconds / wall:6.1f}  "
+          f"(LP solves {sim.alloc.solves})")
+    return phys, full
+
+
+def bench_coacd():
+    cfg = load_config()
+    d = load_debris(LDEF, cfg)
+    old = os.environ.get("GRASPDEBRIS_CACHE")
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["GRASPDEBRIS_CACHE"] = tmp
+        t0 = time.perf_counter()
+        h = decompose(d.mesh, cfg["sim"]["coacd_threshold"], cfg["sim"]["coacd_max_hulls"])
+        cold = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        h2 = decompose(d.mesh, cfg["sim"]["coacd_threshold"], cfg["sim"]["coacd_max_hulls"])
+        warm = time.perf_counter() - t0
+    if old is None:
+        os.environ.pop("GRASPDEBRIS_CACHE", None)
+    else:
+        os.environ["GRASPDEBRIS_CACHE"] = old
+    assert h2.cached and len(h2) == len(h)
+    print(f"CoACD on LDEF ({len(d.mesh.faces)} faces -> {len(h)} hulls): cold {cold:.1f} s, cached {1000 * warm:.1f} ms "
+          f"(x{cold / warm:.0f})")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per measurement")
+    ap.add_argument("--no-coacd", action="store_true", help="skip the cold CoACD run (about a minute)")
+    a = ap.parse_args()
+    print(f"mujoco {mujoco.__version__}, {os.cpu_count()} cores, dt 2 ms, control 50 Hz, elliptic/impratio 10/noslip 10")
+    with tempfile.TemporaryDirectory() as tmp:
+        cube = Path(tmp) / "cube.stl"
+        trimesh.creation.box(extents=(2.0, 2.0, 2.0)).export(cube)
+        for n in (4, 8):
+            bench_scene("cube 2 m, 1000 kg", cube, n, 1000.0, a.seconds)
+    for n in (4, 8):
+        bench_scene("LDEF, 9700 kg", LDEF, n, 9700.0, a.seconds)
+    if not a.no_coacd:
+        bench_coacd()
+
+
+if __name__ == "__main__":
+    main()
