@@ -232,6 +232,9 @@ def plan(
     record: Optional[Path] = typer.Option(None, "--record", help="Write a Rerun recording (.rrd)."),
     allow_open: bool = typer.Option(False, "--allow-open", help="Write the best formation even without force closure."),
     scenario: Optional[str] = typer.Option(None, "--scenario", help="Bundled scenario (mesh, config, units)."),
+    validate_top: Optional[int] = typer.Option(
+        None, "--validate-top", help="Validate the K best in MuJoCo (in parallel) and re-rank them by the outcome."
+    ),
 ):
     """Plan the best formations of N free-flying agents on a debris mesh; write plan.json."""
     from .geometry import load_debris
@@ -248,6 +251,8 @@ def plan(
         raise UsageError(f"--max-evaluations {max_evaluations}: must be >= 1")
     if time_limit is not None and not time_limit > 0:
         raise UsageError(f"--time-limit {time_limit}: must be > 0")
+    if validate_top is not None and validate_top < 1:
+        raise UsageError(f"--validate-top {validate_top}: must be >= 1")
     base = None
     units_v, scale_v = "m", 1.0
     if scenario is not None:
@@ -294,6 +299,8 @@ def plan(
             result = plan_formations(debris, cfg, auto_agents=n_agents is None, allow_open=allow_open,
                                      progress=progress)
     data = result.plan.to_json()
+    if validate_top is not None:
+        data = _validate_and_rerank(data, _config(None, base=data["config"]), validate_top, json_out)
     write_json(output, data)
     if record is not None:
         from .viz import record_plan
@@ -351,10 +358,15 @@ def validate(
     strict: bool = typer.Option(False, "--strict", help="Exit 1 when the validation fails."),
     snapshot: Optional[Path] = typer.Option(None, "--snapshot", help="PNG of the formation at contact and after burn 1."),
     mesh: Optional[Path] = typer.Option(None, "--mesh", help="The plan's mesh moved here (sha256 must match)."),
+    top: Optional[int] = typer.Option(None, "--top", help="Validate the K best formations in parallel (one report)."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="With --top: worker processes (default: all cores)."),
 ):
     """Fly a planned formation through approach, burns, coast and disturbance tests in MuJoCo; score it."""
     from .io import dumps, load_plan, write_json
 
+    if top is not None:
+        return _validate_top(plan_file, top, workers, config, output, mesh, json_out, strict,
+                             index, record, export_scene, snapshot)
     if index < 0:
         raise UsageError(f"--index {index}: must be >= 0")
     for opt_name, p, ext in (("--record", record, ".rrd"), ("--snapshot", snapshot, ".png")):
@@ -683,6 +695,51 @@ def demo(
         typer.echo(f"  look: rerun {out / 'demo.rrd'}   |   python -m mujoco.viewer --mjcf={out / 'scene.xml'}")
     if strict and not rep["passed"]:
         raise typer.Exit(1)
+
+
+def _validate_top(plan_file: Path, top: int, workers: Optional[int], config: Optional[Path], output: Path,
+                  mesh: Optional[Path], json_out: bool, strict: bool, index: int, record, export_scene, snapshot):
+    """``validate --top K``: formations 0..K-1 in parallel, one report {"version", "plan", "results"}."""
+    from .io import dumps, load_plan, write_json
+    from .robust.parallel import validate_top
+
+    if top < 1:
+        raise UsageError(f"--top {top}: must be >= 1")
+    if index != 0:
+        raise UsageError("--index and --top exclude each other (--top K validates formations 0..K-1)")
+    for name, v in (("--record", record), ("--export-scene", export_scene), ("--snapshot", snapshot)):
+        if v is not None:
+            raise UsageError(f"{name} works on one formation: use --index instead of --top")
+    n_workers = _parallel_checks(workers, None, None)
+    plan_d = load_plan(plan_file)
+    cfg = _config(config, base=plan_d["config"])
+    on_result, bar = _progress(min(top, len(plan_d["formations"])), "validate", json_out)
+    with bar:
+        res = validate_top(plan_d, cfg, top, workers=n_workers, plan_path=str(plan_file),
+                           mesh_path=str(mesh) if mesh else None, on_result=on_result)
+    write_json(output, res)
+    reps = res["results"]
+    if json_out:
+        typer.echo(dumps(res))
+    else:
+        for rep in reps:
+            typer.echo(validation_summary(rep))
+        b = res["backend"]
+        typer.echo(f"{sum(r['passed'] for r in reps)}/{len(reps)} formations passed ({b['kind']} x{b['workers']}, "
+                   f"{res['wall_s']:.1f} s); written: {output}")
+    if strict and not all(r["passed"] for r in reps):
+        raise typer.Exit(1)
+
+
+def _validate_and_rerank(plan_d: dict, cfg, top: int, json_out: bool) -> dict:
+    """``plan --validate-top K``: validate the K best in parallel and re-rank the plan by the outcome."""
+    from .robust.parallel import rerank, validate_top
+    from .robust.runner import default_workers
+
+    on_result, bar = _progress(min(top, len(plan_d["formations"])), "validate", json_out)
+    with bar:
+        res = validate_top(plan_d, cfg, top, workers=default_workers(), plan_path="", on_result=on_result)
+    return rerank(plan_d, res["results"])
 
 
 def main() -> None:
