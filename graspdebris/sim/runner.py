@@ -114,6 +114,7 @@ class FormationSim:
         self.last_force = np.zeros((self.n, 3))
         self.last_a_stack = np.zeros(3)
         self._cw_debris = np.zeros(3)
+        self._a_res = np.zeros(3)
         self.f_ext = np.zeros(3)  # observer estimate of the external force on the debris (world)
         self.tau_ext = np.zeros(3)  # ... and of the external torque (body frame)
         mujoco.mj_forward(self.m, self.d)
@@ -254,13 +255,17 @@ class FormationSim:
         g = self.g
         R_d = st["R_d"]
         dd = self.s.debris_dof
-        a_meas = self.d.qacc[dd : dd + 3] - self._cw_debris
+        # the debris acceleration the agents follow: the commanded one (the allocated forces over
+        # the mass, no lag) plus the low-passed measured residual (contact micro-vibrations are no
+        # acceleration to follow: 150 kg x 1 mm/s^2 of noise is 0.15 N on a lightly pressed pad)
+        alpha = self.K * self.dt / (OBSERVER_TAU + self.K * self.dt)
+        a_raw = self.d.qacc[dd : dd + 3] - self._cw_debris
+        self._a_res += alpha * (a_raw - self.last_force.sum(axis=0) / self.M - self._a_res)
         F_w = self.M * a_w
         if pos_ref is not None:
             F_w = F_w - self.M * (g.kp_dpos * (st["p_d"] - pos_ref) + g.kd_dpos * st["v_d"])
         if observer:
-            raw = self.M * a_meas - self.last_force.sum(axis=0)
-            alpha = self.K * self.dt / (OBSERVER_TAU + self.K * self.dt)
+            raw = self.M * (self.d.qacc[dd : dd + 3] - self._cw_debris) - self.last_force.sum(axis=0)
             self.f_ext += alpha * (raw - self.f_ext)
             F_w = F_w - self.f_ext
         tau_b = debris_torque_cmd(R_d, st["w_d"], R_ref, self.inertia, g)
@@ -273,7 +278,7 @@ class FormationSim:
         f_b, ok = self.alloc(R_d.T @ F_w, tau_b, f_min, R_d.T @ a_w)
         f_w = f_b @ R_d.T
         # observer: the debris should move as commanded (contacts + estimated external force)
-        a_stack = (f_w.sum(axis=0) + self.f_ext) / self.M if observer else a_meas
+        a_stack = (f_w.sum(axis=0) + self.f_ext) / self.M if observer else f_w.sum(axis=0) / self.M + self._a_res
         Fh = hold_force(st["pad_b"], st["vrel"], self.hold_b, self.normal_b, R_d, self.ma, g)
         self.last_force = f_w
         self.last_a_stack = a_stack
@@ -446,6 +451,7 @@ class FormationSim:
         self.impulse[:] = imp
         self.f_ext[:] = 0.0
         self.tau_ext[:] = 0.0
+        self._a_res[:] = 0.0
         self.last_force[:] = 0.0
         if self.alloc is not None:
             self.alloc._last = last

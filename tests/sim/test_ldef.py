@@ -1,0 +1,79 @@
+"""The LDEF scenario mesh (9.7 t, 18 CoACD hulls) through the validation: short windows in the
+default suite (checked-in hulls), the full-length mission under the slow marker."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graspdebris.config import load_config
+from graspdebris.geometry.debris import file_sha256
+from graspdebris.io import Formation, Plan
+from graspdebris.sim.validate import ValidateOptions, run_validation
+
+pytestmark = pytest.mark.sim
+
+ROOT = Path(__file__).resolve().parents[2]
+LDEF = ROOT / "models" / "debris" / "orbiter_LDEF.obj"
+HULLS = ROOT / "tests" / "data" / "coacd"
+
+# formation 0 of `graspdebris plan orbiter_LDEF.obj --config configs/ldef.toml --agents 4
+# --max-evaluations 400` (task objective): two agents on the flat ends, two on the sides
+POS = [[-0.18212, -2.41054, 1.29951], [0.07181, 0.03900, 5.61346], [0.30366, 0.81411, -5.51576],
+       [-0.18139, 2.36489, 0.02369]]
+NRM = [[0.02617, -0.99966, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [-0.02617, 0.99966, 0.0]]
+
+
+@pytest.fixture()
+def hull_cache(tmp_path, monkeypatch):
+    (tmp_path / "coacd").mkdir()
+    for f in HULLS.glob("*.npz"):
+        shutil.copy(f, tmp_path / "coacd" / f.name)
+    monkeypatch.setenv("GRASPDEBRIS_CACHE", str(tmp_path))
+
+
+def _plan(over: dict):
+    base = {"debris": {"mass": 9700.0}}
+    for t, kv in over.items():
+        base.setdefault(t, {}).update(kv)
+    cfg = load_config(overrides=base)
+    plan = Plan(str(LDEF), file_sha256(LDEF), "m", 1.0, cfg.to_dict(), 0, "task",
+                (Formation(np.array(POS), np.array(NRM)),)).to_json()
+    return plan, cfg
+
+
+def _check_burns(rep):
+    assert rep.completed, rep.failures
+    assert [b.name for b in rep.burns] == ["burn1", "burn2"]
+    for b in rep.burns:
+        assert b.max_slip_m < rep.limits["slip_m"]
+        assert b.max_rotation_deg < rep.limits["rotation_deg"]
+        assert abs(b.delta_v_achieved - b.delta_v_target) < 0.01 * b.delta_v_target
+        assert b.contacts_lost == 0 and b.saturation <= 0.01
+        # GEO -> GEO + 265 km (IADC with C_R 1.5, A/m 0.02): Hohmann dv1 ~ 4.81 m/s
+        assert 4.7 < b.delta_v_target < 4.9
+    assert rep.sim["hull_method"] == "coacd" and rep.sim["hulls"] >= 5
+    for c in rep.contacts:  # agents touched the hulls where they aimed (the hulls differ from the mesh)
+        assert c["offset_m"] < c["hull_offset_m"] + 0.02
+
+
+def test_ldef_short_mission(hull_cache):
+    # 20 s windows: the creep rate the extrapolation uses is measured after the 2 s ramp has settled
+    plan, cfg = _plan({"validate": {"burn_window": 20.0, "coast_window": 1.0, "disturbance_time": 0.5}})
+    rep = run_validation(plan, 0, cfg, ValidateOptions()).report
+    _check_burns(rep)
+    assert all(b.extrapolated for b in rep.burns)
+    assert 1000 < rep.burns[0].duration_s < 3000  # about 26 min at 0.8 x 3.5 mm/s^2
+    assert len(rep.disturbance_tests) == 12
+
+
+@pytest.mark.slow
+def test_ldef_full_mission():
+    """Both burns at their real length (about 26 min each), the default config."""
+    plan, cfg = _plan({})
+    rep = run_validation(plan, 0, cfg, ValidateOptions()).report
+    _check_burns(rep)
+    assert not any(b.extrapolated for b in rep.burns)
