@@ -15,6 +15,7 @@ pytestmark = pytest.mark.sim
 runner = CliRunner()
 
 CONTACTS = [[1.484, -2.818, 0.162], [-1.482, -3.067, 0.183], [-1.491, 2.533, 0.096], [1.485, 2.822, -0.152]]
+CONTACTS_2 = [[1.484, -2.818, 0.162], [-1.459, 3.46, 0.332], [-1.482, -3.067, 0.183], [1.485, 2.822, -0.152]]
 TINY_TOML = """
 [agents]
 standoff = 0.25
@@ -23,6 +24,7 @@ approach_time = 6.0
 squeeze_time = 1.0
 coast_window = 0.3
 disturbance_time = 0.2
+burn_window = 0.5
 [sweep]
 burn_window = 0.5
 [planner]
@@ -39,7 +41,8 @@ def files(cylinder_path, tmp_path_factory):
     cfg = load_config(d / "tiny.toml")
     plan = {"version": 1, "mesh": str(cylinder_path), "mesh_sha256": file_sha256(cylinder_path), "units": "m",
             "scale": 1.0, "config": cfg.to_dict(), "seed": 0, "objective": "task",
-            "formations": [{"contacts": [{"position": p} for p in CONTACTS]}], "search": {}}
+            "formations": [{"contacts": [{"position": p} for p in c]} for c in (CONTACTS, CONTACTS_2)],
+            "search": {"objective_values": [2.0, 1.0]}}
     (d / "plan.json").write_text(json.dumps(plan))
     (d / "formation.json").write_text(json.dumps({"contacts": [{"position": p} for p in CONTACTS]}))
     return d
@@ -65,7 +68,7 @@ def test_sweep_writes_report_recording_and_png(files):
     "args, code, text",
     [
         (["--runs", "0"], 2, "--runs must be >= 1"),
-        (["--index", "3"], 2, "--index 3 out of range"),
+        (["--index", "5"], 2, "--index 5 out of range"),
         (["--workers", "0"], 2, "--workers must be >= 1"),
         (["--seed", "-1"], 2, "--seed must be >= 0"),
         (["--ray", " "], 2, "--ray needs an address"),
@@ -100,3 +103,56 @@ def test_study_tiny(files, cylinder_path):
     assert json.loads(out.read_text())["formations"] == rep["formations"]
     r = runner.invoke(app, ["study", str(cylinder_path), "--formations", "2"])
     assert r.exit_code == 2 and "--formations must be >= 3" in r.stderr
+
+
+def _strip(rep):
+    from graspdebris.robust.sweep import strip_timing
+
+    return strip_timing(rep)
+
+
+def test_validate_top_in_parallel_equals_single_validations(files):
+    out = files / "top.json"
+    r = runner.invoke(app, ["validate", str(files / "plan.json"), "--top", "2", "--workers", "2", "--output", str(out),
+                            "--json"])
+    assert r.exit_code == 0, r.output
+    rep = json.loads(r.stdout)
+    assert rep["version"] == 1 and rep["plan"] == str(files / "plan.json") and len(rep["results"]) == 2
+    assert rep["backend"]["kind"] == "pool" and rep == json.loads(out.read_text())
+    for i in range(2):
+        r1 = runner.invoke(app, ["validate", str(files / "plan.json"), "--index", str(i), "--json",
+                                 "--output", str(files / f"single{i}.json")])
+        assert r1.exit_code == 0, r1.output
+        assert _strip(rep["results"][i]) == _strip(json.loads(r1.stdout))
+    r = runner.invoke(app, ["validate", str(files / "plan.json"), "--top", "2", "--record", str(files / "x.rrd")])
+    assert r.exit_code == 2 and "--record works on one formation" in r.stderr
+    r = runner.invoke(app, ["validate", str(files / "plan.json"), "--top", "0"])
+    assert r.exit_code == 2 and "--top 0" in r.stderr
+
+
+def test_plan_validate_top_reranks(files, monkeypatch, cylinder_path):
+    """plan --validate-top K re-ranks the planner's formations by the validation outcome."""
+    from types import SimpleNamespace
+
+    import graspdebris.planner.plan as planner
+    import graspdebris.robust.parallel as parallel
+
+    plan = json.loads((files / "plan.json").read_text())
+    fake = SimpleNamespace(plan=SimpleNamespace(to_json=lambda: plan))
+    monkeypatch.setattr(planner, "plan_formations", lambda *a, **k: fake)
+
+    def fake_top(plan_d, cfg, top, **kw):  # formation 0 fails, formation 1 holds
+        reps = [{"passed": False, "failures": ["burn1: slip"]}, {"passed": True, "failures": []}]
+        return {"version": 1, "plan": "", "results": reps[:top]}
+
+    monkeypatch.setattr(parallel, "validate_top", fake_top)
+    out = files / "reranked.json"
+    r = runner.invoke(app, ["plan", str(cylinder_path), "--validate-top", "2", "--output", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    data = json.loads(out.read_text())
+    assert data["validation"] == {"validated": 2, "order": [1, 0]}
+    assert [f["validation"]["planner_rank"] for f in data["formations"]] == [1, 0]
+    assert data["formations"][0]["contacts"] == plan["formations"][1]["contacts"]
+    assert data["search"]["objective_values"] == [1.0, 2.0]
+    r = runner.invoke(app, ["plan", str(cylinder_path), "--validate-top", "0"])
+    assert r.exit_code == 2 and "--validate-top 0" in r.stderr
