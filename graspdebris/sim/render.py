@@ -45,6 +45,12 @@ def _gl_context(width: int, height: int):
                           "install EGL or OSMesa (Mesa) or set MUJOCO_GL")
 
 
+def check_gl() -> str:
+    """The OpenGL backend that works here ("egl" or "osmesa"); SimulationError if none."""
+    _gl_context(64, 64)
+    return _CTX["backend"]
+
+
 def render_scene(model: mujoco.MjModel, data: mujoco.MjData, size: float, width: int = 640, height: int = 480,
                  azimuth: float = 135.0, elevation: float = -25.0) -> np.ndarray:
     """(height, width, 3) uint8 picture of the scene, camera looking at the debris from ~2 sizes."""

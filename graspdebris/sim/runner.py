@@ -319,6 +319,7 @@ class FormationSim:
         if rehold:
             self.hold_b = self.state()["pad_b"]
         settle_until = None
+        log_t0 = self.steps * self.dt
         for k in range(ticks):
             tp = self.t - t_start
             st = self.state()
@@ -395,8 +396,9 @@ class FormationSim:
                 ps.max_penetration = max(ps.max_penetration, -dmin)
             self._check(min(dmin, 0.0))
             if self.log is not None and (self.steps // self.K) % self.log_every == 0:
-                self.log.add(self.t, name, st, T, self.contact_forces(), slip, self.impulse * self.dt / self.M,
-                             self.tmax)
+                # log time = all simulated time so far (each disturbance test restarts the sim clock)
+                self.log.add(self.steps * self.dt, name, st, T, self.contact_forces(), slip,
+                             self.impulse * self.dt / self.M, self.tmax)
             ps.thrust_impulse += np.linalg.norm(T, axis=1) * tick_dt
             ps.ticks += 1
             qc, imp = self._qc, self.impulse
@@ -406,6 +408,8 @@ class FormationSim:
             self.steps += self.K
             self.t += tick_dt
         ps.t1 = self.t
+        if self.log is not None:
+            self.log.span(name, log_t0, self.steps * self.dt)
         if self.alloc is not None:
             self.lp_by_phase[name] = self.lp_by_phase.get(name, 0) + self.alloc.solves - lp0
         return ps

@@ -252,6 +252,10 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
     """
     opt = options or ValidateOptions()
     say = progress or (lambda name: None)
+    if opt.snapshot:  # fail before simulating when no OpenGL backend works
+        from .render import check_gl
+
+        check_gl()
     wall0 = time.perf_counter()
     prep = prepare(plan, index, cfg, opt.mesh_path, opt.use_cache)
     deb, v, ag = prep.debris, cfg["validate"], cfg["agents"]
@@ -299,8 +303,6 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
         say("approach")
         ps = sim.run_phase("approach", float(v["approach_time"]), "approach", stop_when_touched=True,
                            approach=(float(v["approach_time"]), float(ag["standoff"]), fmin))
-        if log is not None:
-            log.span("approach", ps.t0, ps.t1)
         prop += ps.thrust_impulse / (isp * G0)
         if not sim.touched.all():
             miss = [int(i) for i in np.where(~sim.touched)[0]]
@@ -318,8 +320,6 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
         ramp = lambda t: fmin + (pre - fmin) * min(np.ceil(5 * t / max(0.5 * T_sq, 1e-9)) / 5, 1.0)  # noqa: E731
         say("squeeze")
         ps = sim.run_phase("squeeze", T_sq, "hold", f_min=ramp)
-        if log is not None:
-            log.span("squeeze", ps.t0, ps.t1)
         prop += ps.thrust_impulse / (isp * G0)
         present = sim.contacts()[0]
         if not present.all():  # a pad bounced: give it another squeeze time to settle
@@ -350,8 +350,6 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
                 sim.recentre()
                 say("coast")
                 pc = sim.run_phase("coast", cw_, "hold", f_min=cp, rehold=True)
-                if log is not None:
-                    log.span("coast", pc.t0, pc.t1)
                 # station-keeping rate over the settled second half of the window
                 tis = np.asarray(pc.thrust_impulse_series) if pc.thrust_impulse_series else np.zeros((1, n))
                 half = len(tis) // 2
@@ -369,8 +367,6 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
                          "simulated station-keeping rate over the whole coast")
                 ps2 = sim.run_phase("squeeze2", T_sq, "hold", f_min=lambda t: cp + (pre - cp) * min(
                     np.ceil(5 * t / max(0.5 * T_sq, 1e-9)) / 5, 1.0))
-                if log is not None:
-                    log.span("squeeze2", ps2.t0, ps2.t1)
                 prop += ps2.thrust_impulse / (isp * G0)
             t_r = min(2.0, 0.1 * dv / a_burn)
             T_tot = dv / a_burn + t_r
@@ -382,8 +378,6 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
             R_ref = sim.d.xmat[scene.debris_body].reshape(3, 3).copy()
             ps = sim.run_phase(name, W, "hold", accel=_ramp(a_burn, t_r, T_tot), f_min=fmin, R_ref=R_ref,
                                thrusting=True, rehold=True)
-            if log is not None:
-                log.span(name, ps.t0, ps.t1)
             b = _burn_result(name, ps, dv, a_burn, T_tot, t_r, W, sim, isp)
             burns.append(b)
             prop += np.asarray(b.propellant_kg)
