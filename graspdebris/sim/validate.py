@@ -30,6 +30,7 @@ BURN_AXIS = np.array([0.0, 1.0, 0.0])
 # it on more than this fraction of its control steps: the grip cannot resist it (whatever the
 # debris' inertia lets the test duration show)
 UNRESISTED_LIMIT = 0.25
+OVERLONG_WINDOW = 60.0  # s simulated of a burn longer than [validate] max_burn_time
 
 
 @dataclass(frozen=True)
@@ -372,7 +373,8 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
             T_tot = dv / a_burn + t_r
             W = T_tot if W_cfg <= 0 else min(W_cfg, T_tot)
             if T_tot > lim["max_burn_time"] and W_cfg <= 0:
-                W = min(W, lim["max_burn_time"])
+                # the burn fails anyway: simulate a minute of it and extrapolate the rest
+                W = min(W, OVERLONG_WINDOW)
             sim.recentre()
             say(name)
             R_ref = sim.d.xmat[scene.debris_body].reshape(3, 3).copy()

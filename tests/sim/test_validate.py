@@ -180,3 +180,10 @@ def test_changed_mesh_is_an_error(cube_path, tmp_path):
     changed.write_bytes(cube_path.read_bytes() + b"\n")
     with pytest.raises(MeshError, match="mesh changed"):
         validate_plan(plan, 0, cfg, ValidateOptions(mesh_path=str(changed)))
+
+
+def test_overlong_burn_fails_saying_so(cube_path):
+    plan, cfg = make_plan(cube_path, CUBE6_POS, CUBE6_NRM, {"validate": {"burn_window": 1.0, "max_burn_time": 30.0}})
+    rep = validate_plan(plan, 0, cfg, ValidateOptions(disturbance=False, coast_and_burn2=False))
+    assert not rep.passed
+    assert any("max_burn_time" in f and f.startswith("burn1") for f in rep.failures), rep.failures
