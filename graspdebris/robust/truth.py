@@ -6,7 +6,11 @@ while the controller, the burn plan and the disturbance sizes keep the planned o
 module does that with a subclass of the validation's ``FormationSim``:
 
 - before MuJoCo data is made, the compiled model gets the true friction (every contact geom),
-  debris mass, inertia (scaled with the mass) and centre of mass (``body_ipos``);
+  debris mass and inertia (scaled with the mass);
+- a centre of mass offset D (body axes) acts as the torque it causes: the contact forces'
+  torque about the true centre c + D is their torque about c minus D x F (F: the net contact
+  force on the debris, measured each control tick). (Shifting ``body_ipos`` instead moves the
+  frame the controller tracks: the agents then miss their contacts.);
 - every applied agent thrust passes through the agent's actuator truth: a gain
   (``thrust_scale``), a pointing tilt about an axis perpendicular to the burn, and, in the
   burns, no thrust until the agent's ``start_delay`` has passed.
@@ -51,8 +55,6 @@ def _truth_sim_class(base):
                 b = scene.debris_body
                 m.body_mass[b] = float(t["mass"])
                 m.body_inertia[b] = m.body_inertia[b] * float(t["mass_scale"])
-                # body_ipos is in the body frame = the debris body frame (origin: nominal CoM)
-                m.body_ipos[b] = m.body_ipos[b] + np.asarray(t["com_offset_body"], dtype=float)
                 m.geom_friction[:, 0] = float(t["friction"])
             super().__init__(scene, debris, cfg, *args, **kwargs)
             self._phase_name = ""
@@ -64,6 +66,8 @@ def _truth_sim_class(base):
                 self._delay = np.asarray(t["start_delay"], dtype=float).reshape(n)
                 # agents whose actuator is exact keep their commanded thrust bit for bit
                 self._exact = (self._gain == 1.0) & (np.asarray(t["pointing_deg"], dtype=float) == 0.0)
+                com = np.asarray(t["com_offset_body"], dtype=float)
+                self._com_b = com if np.any(com != 0.0) else None
 
         def run_phase(self, name, *args, **kwargs):
             self._phase_name, self._phase_t0 = str(name), float(self.t)
@@ -81,6 +85,12 @@ def _truth_sim_class(base):
                     if np.any(late):
                         thrust = np.where(late[:, None], 0.0, thrust)
             super()._apply(st, thrust, torques)
+            if self.truth and self._com_b is not None:
+                # the contacts' torque about the true centre of mass c + D is their torque about c
+                # minus D x F (F: net contact force on the debris, world; held over the tick)
+                dd = self.s.debris_dof
+                F = self.d.qfrc_constraint[dd : dd + 3]
+                self.d.xfrc_applied[self.s.debris_body, 3:] -= np.cross(st["R_d"] @ self._com_b, F)
 
     return TruthSim
 
