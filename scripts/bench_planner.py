@@ -5,10 +5,13 @@
 2. a 30-candidate set on LDEF, 4 agents, epsilon_l1: brute force over every spaced
    combination against the planner on the same set (no refinement): quality ratio
    (target >= 0.99) and time ratio (target <= 1/20);
-3. planner against random search with the same number of exact evaluations, on LDEF
-   and on procedural shapes (box bus with solar panels, cylinder with a nozzle kept out),
-   for epsilon_l1 and the default task objective: quality ratio (target well above 1);
-4. exact L1 formation evaluations per second (4 contacts x 8 edges, one core).
+3. planner against random search with the same number of exact evaluations (several
+   budgets), on LDEF and on procedural shapes (box bus with solar panels, cylinder with a
+   nozzle kept out), for epsilon_l1 and the default task objective: quality ratio (target
+   well above 1); random search draws from the same initial candidate set;
+4. exact L1 formation evaluations per second (4 contacts x 8 edges, one core);
+5. how the acceleration objective ranks formations against Li-Sastry, Strandberg-Wahlberg
+   and epsilon (Spearman over random force-closure formations on LDEF).
 
 Run: python scripts/bench_planner.py [--quick] [--json out.json]
 """
@@ -29,7 +32,7 @@ import trimesh
 from graspdebris.config import load_config
 from graspdebris.geometry import load_debris
 from graspdebris.planner.candidates import build_candidate_set, generate_candidates
-from graspdebris.planner.objectives import ExactObjective, Surrogate, candidate_wrenches
+from graspdebris.planner.objectives import ExactObjective, HullSurrogate, Surrogate, candidate_wrenches
 from graspdebris.planner.plan import DISTINCT_FRACTION, run_search
 from graspdebris.planner.search import SearchSettings, random_formation, search
 from graspdebris.resources import data_dir
@@ -101,7 +104,8 @@ def brute_force_case(n_cands: int = 30) -> dict:
     settings = SearchSettings(agents=4, top=1, restarts=4, coarse_steps=3000, max_evaluations=4000,
                               time_limit=600.0, distinct_radius=DISTINCT_FRACTION * d.size)
     t = time.perf_counter()
-    make = lambda cc: (Surrogate(W, "epsilon_l1", cfg), ExactObjective(d, cfg, "epsilon_l1", cc, W))  # noqa: E731
+    make = lambda cc: (Surrogate(W, "epsilon_l1", cfg), ExactObjective(d, cfg, "epsilon_l1", cc, W),  # noqa: E731
+                       HullSurrogate(d, cc, "epsilon_l1", cfg))
     r = search(c, make, settings, np.random.default_rng(1), refine=None)
     t_plan = time.perf_counter() - t
     v = r.best[0].value
@@ -136,7 +140,7 @@ def versus_random(name: str, mesh: Path, base_cfg: Path | None, extra: dict, obj
         t_rand = time.perf_counter() - t
         rows.append({"seed": s, "evaluations": r.evaluations, "planner": planner, "random": best,
                      "ratio": planner / best if best > 0 else float("inf"), "planner_s": t_plan, "random_s": t_rand})
-    return {"mesh": name, "objective": objective, "feasible_candidates": c.n_feasible, "runs": rows,
+    return {"mesh": name, "objective": objective, "budget": budget, "feasible_candidates": c.n_feasible, "runs": rows,
             "mean_ratio": float(np.mean([r["ratio"] for r in rows]))}
 
 
@@ -219,12 +223,15 @@ def main() -> int:
             meshes[name] = (p, None, extra)
         seeds = (1,) if q else (1, 2)
         out["versus_random"] = []
-        for objective, budget in (("epsilon_l1", 300 if q else 1000), ("task", 60 if q else 200)):
-            for name, (p, base, extra) in meshes.items():
-                r = versus_random(name, p, base, extra, objective, budget, seeds)
-                out["versus_random"].append(r)
-                runs = ", ".join(f"{x['planner']:.4g}/{x['random']:.4g} ({x['evaluations']} evals)" for x in r["runs"])
-                print(f"[3] {name:22s} {objective:10s} planner/random {r['mean_ratio']:.3f}  [{runs}]", flush=True)
+        plan = (("epsilon_l1", (100, 300) if q else (100, 300, 1000)), ("task", (50,) if q else (50, 200)))
+        for objective, budgets in plan:
+            for budget in budgets:
+                for name, (p, base, extra) in meshes.items():
+                    r = versus_random(name, p, base, extra, objective, budget, seeds)
+                    out["versus_random"].append(r)
+                    runs = ", ".join(f"{x['planner']:.4g}/{x['random']:.4g}" for x in r["runs"])
+                    print(f"[3] {name:22s} {objective:10s} {budget:5d} evals: planner/random {r['mean_ratio']:.3f}"
+                          f"  [{runs}]", flush=True)
         out["throughput"] = t = l1_throughput()
         print(f"[4] exact L1 evaluations/s: {t['evals_per_s_random_formations']:.0f} on random formations "
               f"({t['closure_fraction']:.0%} closure), {t['evals_per_s_closure_only']:.0f} closure-only; "

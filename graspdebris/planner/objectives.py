@@ -232,3 +232,54 @@ class Surrogate:
                     pos = ur > 1e-12
                     total += w * wk * (h[:, pos] / ur[pos][None, :]).min(axis=1)
         return np.where(closure > 0.0, total, closure)
+
+
+class HullSurrogate:
+    """The middle stage: the objective's L1 analogue on a coarser friction cone.
+
+    One qhull of the formation's primitive wrenches with ``edges`` cone edges (default 4:
+    16 points for 4 contacts, about 1 ms, against about 6 ms for 8 edges) gives facets
+    k . w <= d; from them: epsilon (nearest facet), Li-Sastry (closed form over the facets),
+    and the ray shoots of f* and of the burn push. ``values(idx)`` : (B, n) -> (B,); a
+    non-closure formation gets its (negative or zero) nearest-facet offset minus 1.
+    """
+
+    def __init__(self, debris, cands, objective: str, cfg, edges: int = 4):
+        from ..grasp.metrics import li_sastry_from_facets, ray_shoot_facets
+
+        self._li, self._ray = li_sastry_from_facets, ray_shoot_facets
+        g = dict(cfg["grasp"])
+        g["cone_edges"] = min(int(g["cone_edges"]), edges)
+        self.W = candidate_wrenches(cands, g, debris.rho)
+        self.weights = objective_weights(objective, cfg)
+        self.task = debris_task(cfg["task"])
+        self.count = 0
+
+    def value(self, idx) -> float:
+        from ..grasp.gws import l1_hull
+
+        self.count += 1
+        h = l1_hull(self.W[np.asarray(idx, dtype=int)])
+        if h is None:
+            return -2.0
+        K, d = h.equations[:, :-1], -h.equations[:, -1]
+        dmin = float(d.min())
+        if dmin <= 1e-9:
+            return dmin - 1.0
+        t = self.task
+        total = 0.0
+        for name, w in self.weights.items():
+            if name in ("epsilon_l1", "epsilon_linf"):
+                v = dmin
+            elif name == "task":
+                v = self._li(K, d, t.Q, t.a)
+            elif name == "disturbance":
+                v = sum(wk * self._ray(K, d, np.zeros(6), -np.concatenate([e, np.zeros(3)]))
+                        for e, wk in zip(t.directions, t.weights) if wk > 0)
+            else:  # acceleration
+                v = self._ray(K, d, np.zeros(6), np.concatenate([BURN_AXIS, np.zeros(3)]))
+            total += w * (v if np.isfinite(v) else 0.0)
+        return total
+
+    def values(self, idx) -> np.ndarray:
+        return np.array([self.value(i) for i in np.atleast_2d(np.asarray(idx, dtype=int))])

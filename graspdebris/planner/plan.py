@@ -20,7 +20,7 @@ from ..grasp.quality import score_formation
 from ..io import Formation, Plan
 from .candidates import CandidateSet, generate_candidates, refine_candidates
 from .feasibility import REASON_TEXT, reason_summary
-from .objectives import ExactObjective, Surrogate, burn_forces, candidate_wrenches, check_objective
+from .objectives import ExactObjective, HullSurrogate, Surrogate, burn_forces, candidate_wrenches, check_objective
 from .search import SearchResult, SearchSettings, search
 
 DISTINCT_FRACTION = 0.05  # formations closer than this x debris size (Hausdorff) count as one
@@ -79,7 +79,8 @@ def run_search(debris, cfg, cands: CandidateSet, n: int, objective: str, rng, ti
 
     def make(c: CandidateSet):
         W = candidate_wrenches(c, cfg["grasp"], debris.rho)
-        return Surrogate(W, objective, cfg), ExactObjective(debris, cfg, objective, c, W)
+        mid = HullSurrogate(debris, c, objective, cfg) if int(cfg["grasp"]["cone_edges"]) > 4 else None
+        return Surrogate(W, objective, cfg), ExactObjective(debris, cfg, objective, c, W), mid
 
     def refine(c: CandidateSet, formations, level: int):
         return refine_candidates(debris, cfg, c, formations, level)

@@ -1,14 +1,17 @@
 """Coarse-to-fine formation search over a candidate set.
 
-1. Coarse: simulated annealing with restarts on the batched surrogate (objectives.Surrogate),
+1. Coarse: simulated annealing with restarts on the batched surrogate (objectives.Surrogate,
+   microseconds per formation),
    moves that shift one agent to a neighbouring candidate (or, now and then, anywhere),
    then a steepest-ascent polish; every visited formation goes into a pool.
-2. Fine: the best distinct formations of the pool are scored with the exact objective; an
+2. Middle: the pool's best are re-ranked by the objective's L1 analogue on a 4-edge cone
+   (objectives.HullSurrogate, about 1 ms); it also orders the moves of the local search.
+3. Fine: the best distinct formations of the pool are scored with the exact objective; an
    exact local search (first improvement, moves tried in surrogate order) climbs from the
    best of them in turn; the candidates are then densified around the best formations
    (``refine``, up to four levels, each finer) and the climb repeats; finally iterated kicks (re-place one or
    two agents at random) climb again while budget remains.
-3. The best ``top`` distinct formations by (force closure, exact value) are returned.
+4. The best ``top`` distinct formations by (force closure, exact value) are returned.
 
 Budgets: ``max_evaluations`` exact evaluations (deterministic) and ``time_limit`` seconds.
 Formations are (n,) int arrays of feasible-candidate indices; keys are sorted tuples.
@@ -25,9 +28,11 @@ import numpy as np
 
 from ..errors import PlanningError
 
-_NEIGHBOUR_JUMP = 0.2
+_NEIGHBOUR_JUMP = 0.2  # SA: probability of a move to any candidate instead of a neighbour
 PAIR_TRIES = 12  # two-agent moves tried exactly (surrogate's best) once single moves stall
-GROUP_TRIES = 16  # then random moves of every agent at once  # SA: probability of a move to any candidate instead of a neighbour
+GROUP_TRIES = 16  # then random moves of every agent at once
+MID_POOL = 300  # pool formations re-ranked by the middle stage (coarser-cone L1 hull)
+MID_MOVES = 24  # moves re-ranked by the middle stage before exact evaluation
 
 
 @dataclass(frozen=True)
@@ -220,7 +225,7 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
            refine: Callable | None = None, levels: int = 4) -> SearchResult:
     """Run the coarse-to-fine search (module docstring).
 
-    make_objectives(cands) -> (surrogate, exact) for a candidate set; refine(cands, formations,
+    make_objectives(cands) -> (surrogate, exact, middle stage or None) for a candidate set; refine(cands, formations,
     level) -> a larger CandidateSet (the old candidates first, same indices) with samples
     around the given formations' contacts, or None. Raises PlanningError when no formation of
     ``settings.agents`` mutually spaced feasible candidates exists.
@@ -233,16 +238,19 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
             f"min_spacing apart with non-overlapping bodies (lower [agents] min_spacing or --agents)"
         )
     report = progress or (lambda stage, done, total: None)
-    surrogate, exact = make_objectives(cands)
+    surrogate, exact, mid = make_objectives(cands)
     pool: dict[tuple[int, ...], float] = {}
     for r in range(settings.restarts):
         _anneal(cands, surrogate, n, settings.coarse_steps, rng, pool, clock, 0.4)
         report("coarse", r + 1, settings.restarts)
         if not clock.left(0.4):
             break
-    st = _ExactStage(cands, surrogate, exact, settings, clock, report, rng)
-    # seeds: distinct best of the pool by surrogate
-    ranked = sorted(pool, key=lambda k: (-pool[k], k))
+    st = _ExactStage(cands, surrogate, exact, settings, clock, report, rng, mid)
+    # seeds: the pool's best by the support surrogate, re-ranked by the middle stage
+    ranked = sorted(pool, key=lambda k: (-pool[k], k))[:MID_POOL]
+    if mid is not None and ranked:
+        mv = mid.values(np.array(ranked))
+        ranked = [ranked[i] for i in np.argsort(-mv, kind="stable")]
     n_seeds = max(4 * settings.top, 2 * settings.restarts, 8)
     n_seeds = min(n_seeds, max(1, settings.max_evaluations // 4))
     for s in select_distinct(ranked, cands.pos, n_seeds, settings.distinct_radius):
@@ -257,10 +265,12 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
         bigger = refine(st.cands, tops, level)
         if bigger is None:
             break
-        sur2, ex2 = make_objectives(bigger)
+        sur2, ex2, mid2 = make_objectives(bigger)
         ex2.count = st.exact.count
         sur2.count = st.surrogate.count
-        st.cands, st.surrogate, st.exact = bigger, sur2, ex2
+        if mid2 is not None and st.mid is not None:
+            mid2.count = st.mid.count
+        st.cands, st.surrogate, st.exact, st.mid = bigger, sur2, ex2, mid2
         alive = st.climb_from_best(len(tops))
     # iterated local search: kick the best (one or two agents re-placed) and climb again
     kicks = 0
@@ -284,7 +294,7 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
     return SearchResult(
         best=tuple(st.cache[k] for k in keep),
         evaluations=int(st.exact.count),
-        surrogate_evaluations=int(st.surrogate.count),
+        surrogate_evaluations=int(st.surrogate.count) + (int(st.mid.count) if st.mid is not None else 0),
         seconds=clock.elapsed(),
         stopped=st.stopped,
         candidates=st.cands,
@@ -295,8 +305,8 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
 class _ExactStage:
     """Exact evaluations (memoised, budgeted) and the exact first-improvement local search."""
 
-    def __init__(self, cands, surrogate, exact, settings: SearchSettings, clock: _Clock, report, rng):
-        self.cands, self.surrogate, self.exact, self.rng = cands, surrogate, exact, rng
+    def __init__(self, cands, surrogate, exact, settings: SearchSettings, clock: _Clock, report, rng, mid=None):
+        self.cands, self.surrogate, self.exact, self.rng, self.mid = cands, surrogate, exact, rng, mid
         self.settings, self.clock, self.report = settings, clock, report
         self.cache: dict[tuple[int, ...], Evaluated] = {}
         self.trace: list[float] = []
@@ -333,7 +343,12 @@ class _ExactStage:
         """Try moves in surrogate order (at most ``limit``): (better or None, budget left)."""
         if len(moves) == 0:
             return None, True
-        order = np.argsort(-self.surrogate.values(moves), kind="stable")[:limit]
+        order = np.argsort(-self.surrogate.values(moves), kind="stable")
+        if self.mid is not None:  # re-rank the surrogate's best few by the middle stage
+            head = order[:MID_MOVES]
+            head = head[np.argsort(-self.mid.values(moves[head]), kind="stable")]
+            order = np.concatenate([head, order[MID_MOVES:]])
+        order = order[:limit]
         for j in order:
             e = self.evaluate(moves[j])
             if e is None:
