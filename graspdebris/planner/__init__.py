@@ -1,1 +1,4 @@
-"""Formation planner: candidates, feasibility, search, ranking."""
+"""Formation planner (issue 3): candidates, feasibility, objectives, search, plan assembly.
+
+Entry point: ``graspdebris.planner.plan.plan_formations(debris, cfg, ...) -> PlanResult``.
+"""
