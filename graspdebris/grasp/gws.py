@@ -54,9 +54,18 @@ def hull_distance(hull: ConvexHull | None) -> float:
     return d if d > CLOSURE_TOL else 0.0
 
 
+_L1_CACHE: list = [None, None]  # (key, hull) of the last call: score asks 5 metrics of one W
+
+
 def l1_hull(W: np.ndarray) -> ConvexHull | None:
     """W : (n, k, 6) primitive wrenches -> qhull of their union (or None if degenerate)."""
-    return safe_hull(W.reshape(-1, W.shape[-1]))
+    W = np.ascontiguousarray(W, dtype=float)
+    key = (W.shape, W.tobytes())
+    if _L1_CACHE[0] == key:
+        return _L1_CACHE[1]
+    hull = safe_hull(W.reshape(-1, W.shape[-1]))
+    _L1_CACHE[0], _L1_CACHE[1] = key, hull
+    return hull
 
 
 def linf_support(W: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -183,6 +192,26 @@ class _InnerHull:
         self.incremental = False
 
 
+_SPREAD = True
+_MAX_BATCH = 64
+
+
+def _spread(simplices: np.ndarray, cand: np.ndarray, batch: int) -> np.ndarray:
+    """Up to ``batch`` of the candidate facets (nearest first) that share no vertex with an
+    already chosen one: their support points tend to lift different regions of the hull,
+    so a step adds fewer redundant points (each step costs a full export of the hull)."""
+    used: set = set()
+    out = []
+    for f in cand:
+        vs = simplices[f]
+        if used.isdisjoint(vs.tolist()):
+            out.append(f)
+            used.update(vs.tolist())
+            if len(out) >= batch:
+                break
+    return np.array(out if out else cand[:1], dtype=np.int64)
+
+
 def _refit(support, inner: "_InnerHull", facets: np.ndarray, tol: float) -> float:
     """Upper bounds from the exact (unshrunk) hyperplanes of the nearest facets: min over
     them of h(n) with n the unit normal through the facet's unshrunk vertices (inf if none
@@ -211,7 +240,8 @@ def expanding_polytope(
     scale: float,
     full: bool = False,
     max_iterations: int = 2000,
-    batch: int = 8,
+    batch: int = 32,
+    seed_dirs: np.ndarray | None = None,
 ) -> PolytopeResult:
     """Exact distance from the origin to the boundary of a convex polytope P given by its
     support function (an expanding-polytope / EPA iteration in R^d).
@@ -224,12 +254,16 @@ def expanding_polytope(
     the points in general position for qhull, and costs at most that relative factor on
     the bound), so its nearest facet offset L is a lower bound on the distance; every
     support value h(u), |u| = 1, is an upper bound U. Each step queries h along the normals
-    of the ``batch`` nearest distinct facets of H below U and adds the support points
-    beyond their facets (incremental qhull). It stops when L >= U (1 - 4e-10) - tol, at the
-    latest when the nearest facet of H lies on a facet of P, and returns U (an exact support
-    value; the distance is within 4e-10 relative of it). 0 when P has a supporting
-    half-space through (or beyond) the origin. ``full=True`` iterates until every facet is
-    tight (H = P up to the shrink).
+    of up to ``batch`` distinct facets of H below U, nearest first and sharing no vertex
+    (all facets tied with the nearest, up to 64, for symmetric grasps), and adds the support
+    points beyond their facets (incremental qhull; each step costs about 1 us per facet of
+    H, so fewer, fuller steps pay). It stops when L >= U (1 - 4e-10) - tol, at the latest
+    when the nearest facet of H lies on a facet of P, then refits the nearest facets through
+    their unshrunk vertices and returns the smallest support value found (exact on a facet
+    of P; the distance is within 4e-10 relative of it in any case). 0 when P has a
+    supporting half-space through (or beyond) the origin. ``seed_dirs`` (q, d): extra
+    initial support directions. ``full=True`` iterates until every facet is tight (H = P up
+    to the shrink).
     """
     dim = init_points.shape[1]
     tol = 1e-3 * _REL_TOL * max(scale, 1e-300)  # float64 round-off of support values
@@ -238,6 +272,8 @@ def expanding_polytope(
         return 4.0 * _SHRINK * np.abs(v) + tol
 
     axes = np.vstack([np.eye(dim), -np.eye(dim)])
+    if seed_dirs is not None and len(seed_dirs):
+        axes = np.vstack([axes, seed_dirs / np.linalg.norm(seed_dirs, axis=1, keepdims=True)])
     h_ax, ax_pts = support(axes)
     if np.any(h_ax <= tol):  # a coordinate half-space through the origin contains P
         return PolytopeResult(0.0, None, ax_pts, 0)
@@ -273,7 +309,11 @@ def expanding_polytope(
                 k = max(1, int(np.searchsorted(offsets[order], upper - slack(upper))))
                 cand = order[: min(k, max(64 * batch, 4096))]
                 _, first = np.unique(np.round(eq[cand] * 1e9), axis=0, return_index=True)
-                idx = cand[np.sort(first)[:batch]]
+                cand = cand[np.sort(first)]
+                # symmetric grasps: refine every facet tied with the nearest in one step
+                tied = int(np.sum(offsets[cand] <= lower + 1e-7 * abs(lower) + tol))
+                nb = min(max(batch, tied), _MAX_BATCH)
+                idx = _spread(hull.simplices, cand, nb) if _SPREAD else cand[:nb]
             h, sp = support(eq[idx, :-1])
             if np.any(h <= tol):  # P lies in a half-space n . x <= ~0: origin not inside
                 return PolytopeResult(0.0, hull, inner.points, it)
