@@ -3,7 +3,8 @@
     python scripts/bench_validate.py [--seconds S]
 
 Measured in one run on this machine:
-* physics only: ``mj_step`` of the squeezed formation scene (contacts active), no controller;
+* physics only: ``mj_step`` replaying exactly the forces the controller applied in the full
+  run below (same trajectory, same contacts), no controller;
 * full validate loop: the same scene and state through ``FormationSim.run_phase`` (burn mode:
   allocation, attitude loops, CW forces, dv integral, slip/contact metrics at the control rate);
   the controller overhead ratio = physics-only steps/s over full-loop steps/s (target <= 2);
@@ -85,17 +86,28 @@ def bench_scene(name, mesh_path, n_agents, mass, seconds):
     sim, nh = squeezed_sim(mesh_path, n_agents, mass)
     touched = int(sim.touched.sum())
     saved = sim.save()
-    steps = int(seconds / sim.dt)
-    # physics only, from the squeezed state (xfrc_applied from the last control step kept)
-    t0 = time.perf_counter()
-    mujoco.mj_step(sim.m, sim.d, steps)
-    phys = steps / (time.perf_counter() - t0)
-    sim.restore(saved)
-    # the full loop: a burn at a modest acceleration
+    # the full loop: a burn at a modest acceleration; the applied forces of every control step
+    # are recorded so that physics alone can replay exactly the same trajectory
+    inputs = []
+    real_apply = sim._apply
+
+    def apply(st, thrust, torques):
+        real_apply(st, thrust, torques)
+        inputs.append(sim.d.xfrc_applied.copy())
+
+    sim._apply = apply
     s0, t0 = sim.steps, time.perf_counter()
     sim.run_phase("burn1", seconds, "hold", accel=_ramp(0.002, 1.0, None), f_min=0.5, thrusting=True, rehold=True)
     wall = time.perf_counter() - t0
     full = (sim.steps - s0) / wall
+    # physics only: the same steps with the recorded inputs, no controller
+    sim.restore(saved)
+    m, d, K = sim.m, sim.d, sim.K
+    t0 = time.perf_counter()
+    for xf in inputs:
+        d.xfrc_applied[:] = xf
+        mujoco.mj_step(m, d, K)
+    phys = len(inputs) * K / (time.perf_counter() - t0)
     print(f"{name:<22} agents {n_agents:>2} (touched {touched})  hulls {nh:>2}  physics-only {phys:>8.0f} steps/s  "
           f"full loop {full:>7.0f} steps/s  overhead x{phys / full:4.2f}  real-time x{seconds / wall:6.1f}  "
           f"(LP solves {sim.alloc.solves})")
@@ -127,6 +139,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per measurement")
     ap.add_argument("--no-coacd", action="store_true", help="skip the cold CoACD run (about a minute)")
+    ap.add_argument("--no-parallel", action="store_true", help="skip the parallel speed-up (scripts/bench_parallel.py)")
     a = ap.parse_args()
     print(f"mujoco {mujoco.__version__}, {os.cpu_count()} cores, dt 2 ms, control 50 Hz, elliptic/impratio 10/noslip 10")
     with tempfile.TemporaryDirectory() as tmp:
@@ -138,6 +151,10 @@ def main():
         bench_scene("LDEF, 9700 kg", LDEF, n, 9700.0, a.seconds)
     if not a.no_coacd:
         bench_coacd()
+    if not a.no_parallel:  # validate --top / sweep on 1 vs 2 worker processes
+        from bench_parallel import parallel_speedup
+
+        parallel_speedup()
 
 
 if __name__ == "__main__":

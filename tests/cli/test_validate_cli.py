@@ -79,3 +79,19 @@ def test_bad_inputs(tmp_path, cube_path):
     res = runner.invoke(app, ["validate", str(plan), "--mesh", str(copy), "--index", "5", "--output", str(out)])
     assert res.exit_code == 1 and "out of range" in res.stderr
     assert not out.exists()
+
+
+def test_snapshot_without_gl_is_one_clear_error(tmp_path, cube_path, monkeypatch):
+    from graspdebris.errors import SimulationError
+    from graspdebris.sim import render
+
+    def no_gl(w, h):
+        raise SimulationError("no OpenGL backend for --snapshot (tried egl: ...; osmesa: ...)")
+
+    monkeypatch.setattr(render, "_gl_context", no_gl)
+    plan = _plan_file(tmp_path, cube_path, CUBE6_POS, CUBE6_NRM)
+    out = tmp_path / "r.json"
+    res = runner.invoke(app, ["validate", str(plan), "--output", str(out), "--snapshot", str(tmp_path / "s.png")])
+    assert res.exit_code == 1
+    assert res.stderr.strip().startswith("Error: no OpenGL backend") and len(res.stderr.strip().splitlines()) == 1
+    assert not out.exists() and not (tmp_path / "s.png").exists()
