@@ -99,18 +99,23 @@ class Allocator:
     def __call__(self, force, torque, f_min: float, agent_accel=None) -> tuple[np.ndarray, bool]:
         """-> (forces (n, 3) body frame, feasible). Infeasible: the linear map's forces projected
         into the cones."""
-        w = np.concatenate([force, torque])
-        wn = np.concatenate([force, np.asarray(torque) / self.lever])
+        w = np.empty(6)
+        w[:3] = force
+        w[3:] = torque
+        last = self._last
+        if last is not None and last[1] == f_min:  # fast path: the linear map, if admissible
+            dw = w - last[0]
+            dw[3:] /= self.lever
+            if dw @ dw <= (self.reuse * self.scale) ** 2:
+                f = last[2] + (self.P @ (w - last[0])).reshape(-1, 3)
+                if self._in_cones(f, f_min) and self._fits(f, agent_accel):
+                    return f, True
+        wn = w.copy()
+        wn[3:] /= self.lever
         tol = 0.05 * self.scale
         if self._bad is not None and self._bad[1] == f_min and np.linalg.norm(wn - self._bad[0]) <= tol:
             self.infeasible += 1
             return self.project(self._fallback(w), f_min), False
-        if self._last is not None and self._last[1] == f_min:
-            w0, _, f0, wn0 = self._last
-            if np.linalg.norm(wn - wn0) <= self.reuse * self.scale:
-                f = f0 + (self.P @ (w - w0)).reshape(-1, 3)
-                if self._in_cones(f, f_min) and self._fits(f, agent_accel):
-                    return f, True
         self._since += 1
         if self._last is not None and self._since < self.min_interval:
             if self._bad is not None:

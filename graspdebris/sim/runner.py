@@ -106,9 +106,12 @@ class FormationSim:
         dd = scene.debris_dof
         self._qc = self.d.qfrc_constraint[dd : dd + 3]
         self._xpos, self._xmat, self._qvel = self.d.xpos, self.d.xmat, self.d.qvel  # views, valid for the data
+        self._xipos, self._xfrc = self.d.xipos, self.d.xfrc_applied
+        self._vel_buf = np.zeros((self.n + 1, 3))
         self.impulse = np.zeros(3)  # running sum over steps of the contact force on the debris (world), N
         self.body_mass = self.m.body_mass.copy()
         self.bodies = np.concatenate([[scene.debris_body], scene.agent_bodies])
+        self._bm = self.body_mass[self.bodies][:, None]
         self.dist_wrench = np.zeros(6)  # external disturbance on the debris (world)
         self.last_thrust = np.zeros((self.n, 3))
         self.last_force = np.zeros((self.n, 3))
@@ -190,13 +193,15 @@ class FormationSim:
 
     # --- control ----------------------------------------------------------------------
     def _apply(self, st: dict, thrust: np.ndarray, torques: np.ndarray) -> None:
-        d, s = self.d, self.s
-        pos = d.xipos[self.bodies]
-        vel = np.vstack([st["v_d"][None], st["v_a"]])
+        s = self.s
+        pos = self._xipos[self.bodies]
+        vel = self._vel_buf
+        vel[0] = st["v_d"]
+        vel[1:] = st["v_a"]
         acc = cw_acceleration(pos, vel, self.nmot)
         self._cw_debris = acc[0]
-        cw = acc * self.body_mass[self.bodies][:, None]
-        xf = d.xfrc_applied
+        cw = acc * self._bm
+        xf = self._xfrc
         xf[s.debris_body, :3] = cw[0] + self.dist_wrench[:3]
         xf[s.debris_body, 3:] = self.dist_wrench[3:]
         xf[s.agent_bodies, :3] = cw[1:] + thrust
