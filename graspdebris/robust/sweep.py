@@ -68,6 +68,7 @@ class SweepJob:
     errors: dict
     validator: Callable[["SweepJob"], dict] | None = None
     mesh_bytes: bytes | None = None
+    plan_path: str = ""
 
 
 def _materialise_mesh(job: SweepJob) -> dict:
@@ -93,7 +94,7 @@ def sim_validator(job: SweepJob) -> dict:
 
     plan = _materialise_mesh(job)
     cfg = load_config(base=job.config)
-    return validate_with_truth(plan, job.index, cfg, job.truth, plan_path=str(job.plan.get("mesh", "")))
+    return validate_with_truth(plan, job.index, cfg, job.truth, plan_path=job.plan_path or str(job.plan.get("mesh", "")))
 
 
 def run_job(job: SweepJob) -> dict:
@@ -193,7 +194,7 @@ def sweep_config(plan: dict, config_path=None, overrides: dict | None = None):
 
 
 def make_jobs(plan: dict, index: int, cfg, debris, runs: int, seed: int,
-              validator: Callable | None = None, ship_mesh: bool = False) -> list[SweepJob]:
+              validator: Callable | None = None, ship_mesh: bool = False, plan_path: str = "") -> list[SweepJob]:
     """Sample and apply every run's errors (deterministic in (seed, run))."""
     forms = plan.get("formations") or []
     if not 0 <= index < len(forms):
@@ -208,7 +209,7 @@ def make_jobs(plan: dict, index: int, cfg, debris, runs: int, seed: int,
         sample = sample_errors(model, n, debris.size, rng)
         case = apply_errors(plan, index, run_cfg, debris, sample)
         jobs.append(SweepJob(i, case.plan, index, case.config, case.truth, sample.factors(),
-                             sample.to_json(), validator, mesh_bytes))
+                             sample.to_json(), validator, mesh_bytes, plan_path))
     return jobs
 
 
@@ -264,7 +265,8 @@ def run_sweep(
     debris = load_plan_debris(plan, cfg)
     if validator is None:
         prepare_hulls(debris, cfg)
-    jobs = make_jobs(plan, index, cfg, debris, runs, seed, validator, ship_mesh=ray is not None)
+    jobs = make_jobs(plan, index, cfg, debris, runs, seed, validator, ship_mesh=ray is not None,
+                     plan_path=plan_path or "")
     results, backend = run_jobs(run_job, jobs, workers=workers, ray=ray, on_result=on_result)
     return summarise(plan_path or str(plan.get("mesh", "")), index, runs, seed, cfg, backend, results,
                      time.perf_counter() - t0)

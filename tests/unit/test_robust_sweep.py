@@ -83,3 +83,20 @@ def test_failure_kinds():
     assert failure_kind("burn2: debris rotation 3.2 deg > 2 deg") == "rotation"
     assert failure_kind("disturbance +x: slip 0.03 m") == "disturbance"
     assert failure_kind("something new") == "other"
+
+
+def test_mesh_travels_with_the_job(cube_path, tmp_path, monkeypatch):
+    """A node without the plan's mesh file writes the bytes that came with the job (by sha256)."""
+    import hashlib
+    import tempfile
+
+    from graspdebris.robust.sweep import SweepJob, _materialise_mesh
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    data = cube_path.read_bytes()
+    job = SweepJob(0, {"mesh": "/nowhere/cube.stl"}, 0, {}, None, {}, {}, None, data)
+    plan = _materialise_mesh(job)
+    p = tmp_path / "graspdebris-meshes" / f"{hashlib.sha256(data).hexdigest()}.stl"
+    assert plan["mesh"] == str(p) and p.read_bytes() == data
+    local = SweepJob(0, {"mesh": str(cube_path)}, 0, {}, None, {}, {}, None, data)
+    assert _materialise_mesh(local)["mesh"] == str(cube_path)
