@@ -273,4 +273,13 @@ def format_study(res: StudyResult) -> str:
     for m in res.metrics:
         p = "-" if m["p_value"] is None else f"{m['p_value']:.3g}"
         lines.append(f"  {m['name']:<14} {f3(m['spearman']):>9} {p:>8} {f3(m['auc']):>12} {f3(m['auc_runs']):>9}")
+    by = {m["name"]: m for m in res.metrics}
+    task, eps = by["task_linf"]["spearman"], by["epsilon_linf"]["spearman"]
+    if task is None or eps is None:
+        lines.append("task-oriented vs generic metric: undecided here (the outcomes do not vary: every formation "
+                     "held or every one failed; try more formations or runs, or other [validate] limits)")
+    else:
+        better = "task quality" if task > eps else "epsilon"
+        lines.append(f"task-oriented vs generic metric (Linf): Spearman {task:.3f} vs {eps:.3f}: {better} ranks "
+                     f"these formations closer to the physics")
     return "\n".join(lines)

@@ -100,3 +100,23 @@ def test_mesh_travels_with_the_job(cube_path, tmp_path, monkeypatch):
     assert plan["mesh"] == str(p) and p.read_bytes() == data
     local = SweepJob(0, {"mesh": str(cube_path)}, 0, {}, None, {}, {}, None, data)
     assert _materialise_mesh(local)["mesh"] == str(cube_path)
+
+
+def test_study_scores_metrics_on_known_outcomes():
+    from graspdebris.robust.study import METRICS, score_metrics, spread_pick
+
+    rates = [0.1, 0.4, 0.6, 0.9]
+    forms = []
+    for k, r in enumerate(rates):
+        m = {name: float(k + 1) for name in METRICS}  # every metric ranks like the success rate...
+        m["epsilon_l1"] = float(4 - k)  # ...but epsilon L1 ranks backwards
+        m["acceleration"] = None  # no value: left out
+        forms.append({"metrics": m, "success_rate": r, "nominal_passed": r > 0.5})
+    runs = [[{"passed": i < round(10 * r)} for i in range(10)] for r in rates]
+    rows = {x["name"]: x for x in score_metrics(forms, runs)}
+    assert rows["task_linf"]["spearman"] == pytest.approx(1.0) and rows["task_linf"]["auc"] == 1.0
+    assert rows["epsilon_l1"]["spearman"] == pytest.approx(-1.0) and rows["epsilon_l1"]["auc"] == 0.0
+    assert rows["acceleration"]["spearman"] is None and rows["acceleration"]["formations"] == 0
+    # pooled runs: 20 held / 20 failed, ranked by the metric's value of their formation
+    assert 0.5 < rows["task_linf"]["auc_runs"] < 1.0
+    assert spread_pick([5, 1, 3, 2, 4], 3) == [1, 2, 0]
