@@ -254,6 +254,9 @@ class HullSurrogate:
         self.weights = objective_weights(objective, cfg)
         self.task = debris_task(cfg["task"])
         self.count = 0
+        # ordering local-search moves pays only when the exact objective costs much more
+        # than this hull (everything but epsilon_l1, which is itself one L1 hull)
+        self.order_moves = set(self.weights) != {"epsilon_l1"}
 
     def value(self, idx) -> float:
         from ..grasp.gws import l1_hull

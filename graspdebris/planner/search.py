@@ -240,8 +240,9 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
     report = progress or (lambda stage, done, total: None)
     surrogate, exact, mid = make_objectives(cands)
     pool: dict[tuple[int, ...], float] = {}
+    steps = min(settings.coarse_steps, 40 * cands.n_feasible)  # small candidate sets need fewer
     for r in range(settings.restarts):
-        _anneal(cands, surrogate, n, settings.coarse_steps, rng, pool, clock, 0.4)
+        _anneal(cands, surrogate, n, steps, rng, pool, clock, 0.4)
         report("coarse", r + 1, settings.restarts)
         if not clock.left(0.4):
             break
@@ -344,7 +345,7 @@ class _ExactStage:
         if len(moves) == 0:
             return None, True
         order = np.argsort(-self.surrogate.values(moves), kind="stable")
-        if self.mid is not None:  # re-rank the surrogate's best few by the middle stage
+        if self.mid is not None and self.mid.order_moves:  # re-rank the surrogate's best few by the middle stage
             head = order[:MID_MOVES]
             head = head[np.argsort(-self.mid.values(moves[head]), kind="stable")]
             order = np.concatenate([head, order[MID_MOVES:]])
