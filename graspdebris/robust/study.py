@@ -280,6 +280,8 @@ def format_study(res: StudyResult) -> str:
                      "held or every one failed; try more formations or runs, or other [validate] limits)")
     else:
         better = "task quality" if task > eps else "epsilon"
-        lines.append(f"task-oriented vs generic metric (Linf): Spearman {task:.3f} vs {eps:.3f}: {better} ranks "
-                     f"these formations closer to the physics")
+        pt, pe = by["task_linf"]["p_value"], by["epsilon_linf"]["p_value"]
+        weak = "" if min(pt, pe) < 0.05 else " (neither correlation is significant at 5%: more formations/runs)"
+        lines.append(f"task-oriented vs generic metric (Linf): Spearman {task:.3f} (p {pt:.2g}) vs {eps:.3f} "
+                     f"(p {pe:.2g}): {better} ranks these formations closer to the physics{weak}")
     return "\n".join(lines)
