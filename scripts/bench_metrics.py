@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 from graspdebris.grasp import metrics as M
+from graspdebris.grasp.gws import linf_polytope
 from graspdebris.grasp.contacts import primitive_wrenches
 from graspdebris.task import debris_task
 from graspdebris.config import load_config
@@ -95,7 +96,7 @@ def per_metric(rng, n, count, task):
 def stress(count, seed):
     rng = np.random.default_rng(seed)
     hard = list(hard_cases().values())
-    worst = 0.0
+    worst, closure, inexact = 0.0, 0, 0
     for i in range(count):
         kind = i % 4
         if kind == 0:
@@ -111,8 +112,14 @@ def stress(count, seed):
             W = primitive_wrenches(p, p, float(rng.choice([0.2, 0.5, 1.0])), int(rng.choice([3, 4, 6, 8])), 1.0)
         _, dt = timed(M.epsilon_linf, W)
         worst = max(worst, dt)
+        if M.force_closure(W):
+            closure += 1
+            inexact += not linf_polytope(W).exact
         M.task_quality_linf(W, np.diag([1, 4, 1, 2, 2, 2.0]), np.zeros(6))
-    print(f"stress: {count} hard / degenerate / random sets, no exception; slowest Linf {worst * 1e3:.0f} ms")
+    print(
+        f"stress: {count} hard / degenerate / random sets ({closure} force closure), no exception; "
+        f"{inexact} without an exact certificate; slowest Linf {worst * 1e3:.0f} ms"
+    )
 
 
 def main(argv=None) -> int:

@@ -116,7 +116,7 @@ def test_linf_ray_shoot_lp_equals_explicit_facets(n, m, seed):
                 ray = -M.disturbance_wrench(e, a, 1.0)
                 ref = M.ray_shoot_facets(nrm, off, -w0, ray)
                 got = M.rejection_f(g, e, a, 1.0, w0)
-                assert got == pytest.approx(ref, rel=1e-6, abs=1e-9)
+                assert got == pytest.approx(ref, rel=1e-9, abs=1e-12)
 
 
 # --- degenerate and hard sets -------------------------------------------------------------
