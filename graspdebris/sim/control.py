@@ -2,11 +2,14 @@
 
 Per agent i (world frame unless named ``*_b``, debris body frame):
 * attitude: torque ``I_a (kp e_i - kd (w_i - w_d))`` tracking ``R_d Q_i`` (Q_i: the agent's
-  attitude in the debris frame), so round pads cannot roll;
-* approach: a PD on the pad centre along a smooth path from the standoff to the contact;
-* holding: thrust ``T_i = f_i + m_a a_cmd + m_a (kp e_t - kd v_t)``: the allocated contact
-  force, the agent's own share of the stack acceleration, and a tangential PD on its hold
-  point (where it touched down, debris frame); saturated at ``[agents] max_thrust``.
+  attitude in the debris frame), so round pads cannot roll, plus a feedforward that cancels
+  the torque of the pad's contact reaction about the agent's centre (reaction wheels);
+* approach: a PD (with acceleration feedforward) on the pad centre along a smooth path to a
+  1 cm hover gap, then a slow creep until touch-down; touched agents push lightly, damped;
+* holding: thrust ``T_i = f_i + m_a a_stack + m_a (kp e_t - kd v)``: the allocated contact
+  force, the agent's own share of the stack acceleration (commanded, plus a low-passed
+  measured residual), a tangential PD on its hold point (where it touched down, debris frame)
+  and normal damping; saturated at ``[agents] max_thrust``.
 The contact forces come from :class:`Allocator`: the debris wrench (mass x commanded
 acceleration, and a PD torque on the debris attitude) shared by the minimal-internal-force
 LP (the same problem as ``graspdebris.grasp.forces.allocate_forces``, with the thrust ball
@@ -18,7 +21,6 @@ the grasp map) carries the corrections.
 from __future__ import annotations
 
 import numpy as np
-
 from scipy.optimize import linprog
 
 from ..grasp.contacts import cone_edges

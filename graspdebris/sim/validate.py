@@ -4,6 +4,20 @@ Pure in its inputs: ``validate_plan(plan dict, formation index, config, options)
 frozen, picklable :class:`ValidationReport` (deterministic apart from ``sim.wall_s``).
 Phases (DESIGN.md section 7): approach, squeeze, burn 1, coast, squeeze 2, burn 2, then the
 12 disturbance tests, each from a fresh copy of the squeezed state.
+
+* Burns: the stack acceleration is ``[validate] burn_fraction`` x the LP maximum of
+  ``grasp.forces.max_stack_acceleration`` (planned contacts), ramped over 2 s, with a small
+  dv-tracking correction; dv = contact impulse on the debris / its mass along +y (the sum of
+  ``qfrc_constraint`` on the debris' translational dofs, every physics step). With
+  ``burn_window`` > 0 the first seconds are simulated and slip, rotation, dv and propellant are
+  extrapolated linearly from the settled part of the window (use >= 20 s: the ramp must settle).
+* Coast: ``coast_window`` s simulated at ``coast_preload``; the rest of the Hohmann transfer is
+  analytic (formation held rigid); propellant = the simulated rate over the whole coast.
+* Disturbance tests: a constant external force (torque) on the debris; the formation tries to
+  hold the debris still: an observer estimates the external wrench from the debris' measured
+  acceleration and the allocation opposes it, so the contacts carry it. Held = slip within the
+  limit, rotation (pads' fit and attitude) within the limit, no contact lost, and admissible
+  opposing contact forces on at least 75% of the settled control steps.
 """
 
 from __future__ import annotations
