@@ -187,3 +187,13 @@ def test_overlong_burn_fails_saying_so(cube_path):
     rep = validate_plan(plan, 0, cfg, ValidateOptions(disturbance=False, coast_and_burn2=False))
     assert not rep.passed
     assert any("max_burn_time" in f and f.startswith("burn1") for f in rep.failures), rep.failures
+
+
+@pytest.mark.slow
+def test_good_formation_passes_full_length(cube_path):
+    """The default protocol: whole burns (about 160 s each here), 5 s of coast, 2 s disturbance tests."""
+    plan, cfg = make_plan(cube_path, CUBE6_POS, CUBE6_NRM, {"validate": {"burn_window": 0.0, "coast_window": 5.0,
+                                                                          "disturbance_time": 2.0}})
+    rep = validate_plan(plan, 0, cfg)
+    assert rep.passed, rep.failures
+    assert not any(b.extrapolated for b in rep.burns)
