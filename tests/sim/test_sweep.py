@@ -70,3 +70,16 @@ def test_sweep_same_seed_same_results(plan):
         assert r["report"] is not None and r["report"]["truth"]["friction"] > 0
         assert all(b["extrapolated"] and b["simulated_s"] <= 0.5 + 1e-9 for b in r["report"]["burns"])
     assert a.runs == 2 and 0.0 <= a.interval[0] <= a.interval[1] <= 1.0
+
+
+@pytest.mark.slow
+def test_sweep_names_friction_when_only_friction_varies(plan):
+    """Only the friction coefficient is uncertain (relative spread 0.8): low-friction runs fail,
+    and the failure table puts friction first with AUC(fail) well below 0.5."""
+    only_mu = {"sweep": {"placement_radius": 0.0, "friction_spread": 0.8, "mass_spread": 0.0, "com_spread": 0.0,
+                         "thrust_spread": 0.0, "pointing_error_deg": 0.0, "timing_spread": 0.0}}
+    res = run_sweep(plan, 0, sweep_config(plan, overrides=only_mu), runs=12, seed=1, workers=2)
+    assert 0 < res.passed < res.runs
+    top = res.factors[0]
+    assert top.name == "friction" and top.auc < 0.2
+    assert all(r.auc is None for r in res.factors[1:])  # constant errors carry no information
