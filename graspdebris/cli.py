@@ -447,16 +447,19 @@ def scenarios(
 
 
 def _progress(total: int, label: str, quiet: bool):
-    """(callback(i, result), context manager) for a rich progress bar; no-op when quiet."""
+    """(callback(i, result), context manager) for a rich progress bar on stderr; a no-op with
+    --json, for a single job, or when stderr is not a terminal."""
     import contextlib
 
-    if quiet or total <= 1:
-        return (lambda i, r: None), contextlib.nullcontext()
     from rich.console import Console
+
+    console = Console(stderr=True)
+    if quiet or total <= 1 or not console.is_terminal:
+        return (lambda i, r: None), contextlib.nullcontext()
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     prog = Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                    transient=True, console=Console(stderr=True))
+                    transient=True, console=console)
     task = prog.add_task(label, total=total)
     return (lambda i, r: prog.advance(task)), prog
 
