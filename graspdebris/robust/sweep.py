@@ -48,6 +48,11 @@ _KINDS = (
 def failure_kind(text: str) -> str:
     """Classify a validation failure string (``slip``, ``rotation``, ``contact_lost``, ...)."""
     t = text.lower()
+    for phase in ("approach", "squeeze", "disturbance"):  # failures of a whole phase
+        if t.startswith(phase):
+            return phase
+    if "stack acceleration 0" in t:
+        return "no_push"
     for key, kind in _KINDS:
         if key in t:
             return kind

@@ -83,6 +83,13 @@ def test_failure_kinds():
     assert failure_kind("burn2: debris rotation 3.2 deg > 2 deg") == "rotation"
     assert failure_kind("disturbance +x: slip 0.03 m") == "disturbance"
     assert failure_kind("something new") == "other"
+    assert failure_kind("approach: agent(s) [0, 3] did not touch down within approach_time 12.0 s") == "approach"
+    assert failure_kind("squeeze: agent(s) [3] not in contact after the squeeze (2.0 s)") == "squeeze"
+    assert failure_kind("burn1: dv 4.88 m/s vs target 4.812 m/s (1.40% > 1.00%)") == "delta_v"
+    assert failure_kind("burn1: thrust clipped on 22.00% of control steps > 1.00%") == "saturation"
+    assert failure_kind("burn1: contact 0 slipped 0.2626 m > 0.01 m (extrapolated)") == "slip"
+    assert failure_kind("burn1: no contact forces ... (max feasible stack acceleration 0)") == "no_push"
+    assert failure_kind("unstable simulation: state became non-finite at t = 3 s") == "unstable"
 
 
 def test_mesh_travels_with_the_job(cube_path, tmp_path, monkeypatch):
