@@ -1,6 +1,6 @@
 """Parallel validation speed-up: the same validations on 1 worker and on N worker processes.
 
-    python scripts/bench_parallel.py [--runs 8] [--workers 2] [--burn-window 5] [--top 4]
+    python scripts/bench_parallel.py [--runs 8] [--workers 2] [--burn-window 20] [--top 4]
 
 Measured in one run on this machine, wall clock including the process pool's start-up:
 * sweep: ``--runs`` sampled-error validations of one formation (``graspdebris sweep``);
@@ -61,7 +61,7 @@ def _timed(fn):
     return out, time.perf_counter() - t0
 
 
-def parallel_speedup(runs: int = 8, workers: int = 2, burn_window: float = 5.0, top: int = 4) -> dict:
+def parallel_speedup(runs: int = 8, workers: int = 2, burn_window: float = 20.0, top: int = 4) -> dict:
     """Serial vs ``workers`` processes on a sweep of ``runs`` and on validate --top ``top``; prints a table."""
     with tempfile.TemporaryDirectory() as tmp:
         plan, cfg = bench_plan(Path(tmp), burn_window)
@@ -91,7 +91,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=8, help="sweep runs")
     ap.add_argument("--workers", type=int, default=2, help="worker processes")
-    ap.add_argument("--burn-window", type=float, default=5.0, help="simulated seconds of each burn")
+    ap.add_argument("--burn-window", type=float, default=20.0, help="simulated seconds of each burn")
     ap.add_argument("--top", type=int, default=4, help="formations for validate --top")
     a = ap.parse_args()
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start")
