@@ -466,7 +466,7 @@ def _progress(total: int, label: str, quiet: bool):
 
 def _parallel_checks(workers: Optional[int], ray: Optional[str], plot: Optional[Path]) -> int:
     """Fail fast (before any simulation) on bad --workers, a missing Ray or matplotlib."""
-    from .robust.runner import _import_ray, default_workers
+    from .robust.runner import _check_reachable, _import_ray, default_workers
 
     if workers is not None and workers < 1:
         raise UsageError(f"--workers must be >= 1 (got {workers})")
@@ -474,6 +474,8 @@ def _parallel_checks(workers: Optional[int], ray: Optional[str], plot: Optional[
         if not ray.strip():
             raise UsageError("--ray needs an address HOST:PORT or 'auto'")
         _import_ray()
+        if ray.strip() != "auto":
+            _check_reachable(ray.strip())
     if plot is not None:
         from .viz.plots import _pyplot
 

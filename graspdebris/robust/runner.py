@@ -117,6 +117,21 @@ def _import_ray():
     return ray
 
 
+def _check_reachable(address: str, timeout: float = 5.0) -> None:
+    """Fail in seconds, not minutes (Ray retries an unreachable head for a long time)."""
+    import socket
+
+    hostport = address.split("://", 1)[-1]
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit():
+        raise UsageError(f"--ray {address!r}: expected HOST:PORT (e.g. 10.0.0.1:6379) or 'auto'")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as e:
+        raise BackendError(f"--ray {address}: cannot reach a Ray head there ({e.strerror or type(e).__name__}); "
+                           f"start one with 'ray start --head --port={port}'") from None
+
+
 def ray_init(address: str, num_cpus: int | None = None):
     """Connect to (or start) Ray. "auto": the cluster this machine is part of, else local."""
     ray = _import_ray()
@@ -135,6 +150,7 @@ def ray_init(address: str, num_cpus: int | None = None):
                     kw["num_cpus"] = num_cpus
                 ray.init(**kw)
         else:
+            _check_reachable(address)
             ray.init(address=address, **kw)
     except GraspDebrisError:
         raise

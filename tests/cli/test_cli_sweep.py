@@ -72,6 +72,8 @@ def test_sweep_writes_report_recording_and_png(files):
         (["--workers", "0"], 2, "--workers must be >= 1"),
         (["--seed", "-1"], 2, "--seed must be >= 0"),
         (["--ray", " "], 2, "--ray needs an address"),
+        (["--ray", "nonsense"], 2, "expected HOST:PORT"),
+        (["--ray", "127.0.0.1:1"], 1, "cannot reach a Ray head there"),
     ],
 )
 def test_sweep_bad_options(files, args, code, text):
