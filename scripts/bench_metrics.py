@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 from graspdebris.grasp import metrics as M
+from graspdebris.grasp import gws
 from graspdebris.grasp.gws import linf_polytope
 from graspdebris.grasp.contacts import primitive_wrenches
 from graspdebris.task import debris_task
@@ -40,7 +41,9 @@ def sphere_formation(rng, n, mu=0.5, m=8):
 
 
 def timed(fn, *a):
-    """CPU time of this process (robust to other load on a shared machine)."""
+    """CPU time of this process (robust to other load on a shared machine); cold: the
+    one-entry L1 hull cache is cleared first."""
+    gws._L1_CACHE = (None, None)
     t = time.process_time()
     v = fn(*a)
     return v, time.process_time() - t
@@ -71,6 +74,19 @@ def hard_cases():
     return {k: primitive_wrenches(p, p, mu, 8, rho) for k, (p, mu, rho) in cases.items()}
 
 
+def score_all(W, task, n):
+    """What ``score`` computes for one formation (the L1 hull is shared through the cache)."""
+    e1 = M.epsilon_l1(W)
+    M.epsilon_linf(W)
+    M.volume_l1(W)
+    if n <= M.LINF_VOLUME_MAX_CONTACTS:
+        M.volume_linf(W)
+    M.task_quality_l1(W, task.Q, task.a)
+    M.task_quality_linf(W, task.Q, task.a)
+    M.disturbance_rejection(M.GWSFacets(W, task.gws), task.directions, task.weights, 1.0)
+    return e1
+
+
 def per_metric(rng, n, count, task):
     rows = {}
     for _ in range(count):
@@ -90,6 +106,7 @@ def per_metric(rng, n, count, task):
             if "volume Linf" in name and n > M.LINF_VOLUME_MAX_CONTACTS:
                 continue
             rows.setdefault(name, []).append(timed(fn)[1])
+        rows.setdefault("score (all of the above, one W)", []).append(timed(score_all, W, task, n)[1])
     return rows
 
 

@@ -54,17 +54,19 @@ def hull_distance(hull: ConvexHull | None) -> float:
     return d if d > CLOSURE_TOL else 0.0
 
 
-_L1_CACHE: list = [None, None]  # (key, hull) of the last call: score asks 5 metrics of one W
+_L1_CACHE: tuple = (None, None)  # (key, hull) of the last call: score asks 5 metrics of one W
 
 
 def l1_hull(W: np.ndarray) -> ConvexHull | None:
     """W : (n, k, 6) primitive wrenches -> qhull of their union (or None if degenerate)."""
+    global _L1_CACHE
     W = np.ascontiguousarray(W, dtype=float)
     key = (W.shape, W.tobytes())
-    if _L1_CACHE[0] == key:
-        return _L1_CACHE[1]
+    cached = _L1_CACHE  # one tuple, read and written atomically
+    if cached[0] == key:
+        return cached[1]
     hull = safe_hull(W.reshape(-1, W.shape[-1]))
-    _L1_CACHE[0], _L1_CACHE[1] = key, hull
+    _L1_CACHE = (key, hull)
     return hull
 
 
