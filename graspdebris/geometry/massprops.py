@@ -105,7 +105,7 @@ def voxel_mass_properties(solid: VoxelSolid, mass: float) -> tuple[np.ndarray, n
         raise MeshError("voxel fill is empty: cannot compute mass properties")
     mean = idx.mean(axis=0)
     r = (idx - mean) * solid.pitch
-    cov = r.T @ r  # sum r r^T
+    cov = np.einsum("ni,nj->ij", r, r)  # sum r r^T (no BLAS: slow when threads contend)
     m_i = mass / n
     inertia = m_i * (np.trace(cov) * np.eye(3) - cov) + mass * solid.pitch**2 / 6.0 * np.eye(3)
     return mean * solid.pitch + solid.origin, inertia

@@ -143,33 +143,45 @@ def visibility(
     pixel = 2.5 * spacing  # several points per pixel of every surface facing the viewer
     normals = mesh.face_normals
     nf = len(mesh.faces)
-    front = np.zeros(nf)
-    back = np.zeros(nf)
     front_px = np.zeros(nf, dtype=np.int64)
     back_px = np.zeros(nf, dtype=np.int64)
-    center = mesh.bounds.mean(axis=0)
-    rel = pts - center
+    rel = pts - mesh.bounds.mean(axis=0)
+    radius = float(np.linalg.norm(rel, axis=1).max()) + pixel
+    side = int(np.ceil(2.0 * radius / pixel)) + 1  # pixels per image side, any direction
+    key_bits = int(np.ceil(np.log2(side * side + 1)))
+    idx_bits = int(np.ceil(np.log2(len(pts) + 1)))
+    depth_bits = 63 - key_bits - idx_bits
+    x, y, z = (np.ascontiguousarray(rel[:, j]) for j in range(3))
     for d in sphere_directions(directions):
         ref = np.array([1.0, 0.0, 0.0]) if abs(d[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
         u = np.cross(d, ref)
         u /= np.linalg.norm(u)
         v = np.cross(d, u)
-        iu = np.floor(rel @ u / pixel).astype(np.int64)
-        iv = np.floor(rel @ v / pixel).astype(np.int64)
-        depth = rel @ d
-        key = (iu - iu.min()) * (int(iv.max() - iv.min()) + 1) + (iv - iv.min())
-        span = float(depth.max() - depth.min()) * 1.001 + 1e-300
-        order = np.argsort(key + (depth - depth.min()) / span, kind="stable")
-        ks = key[order]
-        first = order[np.concatenate([[True], ks[1:] != ks[:-1]])]
+        # column arithmetic, not BLAS: a (P, 3) @ (3, 3) product is slow under threaded BLAS
+        pu = x * u[0] + y * u[1] + z * u[2]
+        pv = x * v[0] + y * v[1] + z * v[2]
+        pd = x * d[0] + y * d[1] + z * d[2]
+        iu = np.floor((pu + radius) / pixel).astype(np.int64)
+        iv = np.floor((pv + radius) / pixel).astype(np.int64)
+        key = iu * side + iv
+        if depth_bits >= 16:
+            # one int64 per point: pixel | depth (quantised) | point index; a plain sort
+            dq = np.floor((pd + radius) / (2.0 * radius) * ((1 << depth_bits) - 1)).astype(np.int64)
+            packed = np.sort((key << (depth_bits + idx_bits)) | (dq << idx_bits) | np.arange(len(pts)))
+            ks = packed >> (depth_bits + idx_bits)
+            first = (packed[np.concatenate([[True], ks[1:] != ks[:-1]])] & ((1 << idx_bits) - 1))
+        else:  # huge images: argsort on a float key
+            order = np.argsort(key + (pd + radius) / (2.001 * radius), kind="stable")
+            ks = key[order]
+            first = order[np.concatenate([[True], ks[1:] != ks[:-1]])]
         f = fid[first]
-        facing = normals[f] @ d  # < 0: the viewer sees the front
-        px_area = pixel * pixel
-        is_front = facing < 0
-        np.add.at(front, f[is_front], px_area)
-        np.add.at(back, f[~is_front], px_area)
-        np.add.at(front_px, f[is_front], 1)
-        np.add.at(back_px, f[~is_front], 1)
+        nfc = normals[f]
+        is_front = nfc[:, 0] * d[0] + nfc[:, 1] * d[1] + nfc[:, 2] * d[2] < 0  # the viewer sees the front
+        front_px += np.bincount(f[is_front], minlength=nf)
+        back_px += np.bincount(f[~is_front], minlength=nf)
+    px_area = pixel * pixel
+    front = front_px * px_area
+    back = back_px * px_area
     return Visibility(front, back, front_px, back_px, pixel)
 
 

@@ -124,5 +124,7 @@ def test_plan_and_validate_every_shared_mesh(tmp_path, name):
     v = runner.invoke(app, ["validate", str(plan), "--output", str(report), "--json"])
     assert v.exit_code == 0, v.output
     rep = json.loads(report.read_text())
-    assert rep["formation_index"] == 0 and len(rep["burns"]) == 2
-    assert isinstance(rep["passed"], bool)
+    assert rep["formation_index"] == 0 and isinstance(rep["passed"], bool)
+    # a run that stops early (e.g. an agent never touches) says why
+    assert rep["passed"] or rep["failures"]
+    assert len(rep["burns"]) == 2 or not rep["completed"]

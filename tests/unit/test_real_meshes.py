@@ -161,3 +161,30 @@ def test_npp_print_scale_warns():
     d2 = ld(MODELS / "nasa_NPP_16.stl", load_config(), "mm", scale=80.0)
     assert d2.mesh.extents.max() == pytest.approx(9.32, rel=0.01)
     assert not d2.warnings
+
+
+def _subdivided_ds1(path):
+    """Deep Space 1 subdivided to ~100k faces: once everywhere, then 15k faces again (the second
+    pass leaves T-junction cracks: parts split, many too small for a pixel)."""
+    import trimesh
+
+    from graspdebris.geometry import load_mesh
+
+    m = load_mesh(MODELS / "wikimedia_Deep_Space_1.stl")
+    v, f = trimesh.remesh.subdivide(m.vertices, m.faces)
+    v, f = trimesh.remesh.subdivide(v, f, face_index=np.arange(0, len(f), 2)[:15000])
+    trimesh.Trimesh(v, f).export(path)
+
+
+@pytest.mark.slow
+def test_100k_face_deep_space_1(tmp_path):
+    p = tmp_path / "ds1_100k.stl"
+    _subdivided_ds1(p)
+    d = load_debris(p, load_config())
+    assert len(d.mesh.faces) > 95_000
+    frac, hits = outward_hits(d.mesh, n=200)
+    assert frac >= 0.98 and hits > 50
+    c, a = d.mesh.triangles_center, d.mesh.area_faces
+    wings = np.abs(c[:, 0]) > 1.0
+    assert a[wings & d.thin_faces].sum() / a[wings].sum() > 0.95
+    assert d.mass_method.startswith("voxel fill")
