@@ -305,6 +305,11 @@ def orient_outward(
     tri = work.triangles
     signed = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) / 6.0
     part_volume = np.bincount(labels, weights=signed, minlength=nparts)
+    # a closed part with (almost) no volume (two coincident sheets) has no inside: decide it
+    # like an open part, by what is seen
+    part_area = np.bincount(labels, weights=work.area_faces, minlength=nparts)
+    flat = np.abs(part_volume) <= 1e-9 * part_area * float(np.linalg.norm(work.extents))
+    part_open |= flat
 
     flip_part = np.zeros(nparts, dtype=bool)
     flip_part[~part_open] = part_volume[~part_open] < 0
