@@ -196,6 +196,7 @@ class _InnerHull:
 
 _SPREAD = True
 _MAX_BATCH = 64
+_WARM = 48  # warm-start directions from descent_directions (0: none)
 
 
 def _spread(simplices: np.ndarray, cand: np.ndarray, batch: int) -> np.ndarray:
@@ -212,6 +213,27 @@ def _spread(simplices: np.ndarray, cand: np.ndarray, batch: int) -> np.ndarray:
             if len(out) >= batch:
                 break
     return np.array(out if out else cand[:1], dtype=np.int64)
+
+
+def descent_directions(support, dim: int, starts: int = 48, steps: int = 60, seed: int = 0) -> np.ndarray:
+    """Directions near local minima of h(u) on the unit sphere (projected subgradient
+    descent from the +-axes and random starts, all at once). Only a warm start: their
+    support values are upper bounds that let the exact iteration skip facets above them.
+    Returns (q, d) unit vectors, the best first."""
+    rng = np.random.default_rng(seed)
+    U = np.vstack([np.eye(dim), -np.eye(dim), rng.normal(size=(max(starts - 2 * dim, 0), dim))])
+    U /= np.linalg.norm(U, axis=1, keepdims=True)
+    best_h = np.full(len(U), np.inf)
+    best_u = U.copy()
+    for k in range(steps):
+        h, g = support(U)
+        better = h < best_h
+        best_h[better], best_u[better] = h[better], U[better]
+        grad = g - h[:, None] * U  # tangential part of the subgradient of h on the sphere
+        gn = np.linalg.norm(grad, axis=1, keepdims=True)
+        U = U - (0.3 / (1.0 + 0.15 * k)) * grad / np.maximum(gn, 1e-300) * np.minimum(1.0, gn)
+        U /= np.linalg.norm(U, axis=1, keepdims=True)
+    return best_u[np.argsort(best_h)]
 
 
 def _refit(support, inner: "_InnerHull", facets: np.ndarray, tol: float) -> float:
@@ -345,7 +367,12 @@ def linf_polytope(W: np.ndarray, full: bool = False) -> PolytopeResult:
     """Exact inner description of the Linf GWS around the origin."""
     init = W.reshape(-1, W.shape[-1])
     scale = float(np.abs(init).max()) * W.shape[0]
-    return expanding_polytope(lambda U: linf_support(W, U), init, scale, full=full)
+
+    def support(U):
+        return linf_support(W, U)
+
+    seeds = None if full or not _WARM else descent_directions(support, init.shape[1])[:_WARM]
+    return expanding_polytope(support, init, scale, full=full, seed_dirs=seeds)
 
 
 def transformed_linf_polytope(W: np.ndarray, S: np.ndarray, shift: np.ndarray) -> PolytopeResult:
@@ -359,4 +386,5 @@ def transformed_linf_polytope(W: np.ndarray, S: np.ndarray, shift: np.ndarray) -
 
     init = WS.reshape(-1, WS.shape[-1]) - s
     scale = float(np.abs(WS).max()) * W.shape[0] + float(np.abs(s).max())
-    return expanding_polytope(support, init, scale)
+    seeds = descent_directions(support, init.shape[1])[:_WARM] if _WARM else None
+    return expanding_polytope(support, init, scale, seed_dirs=seeds)
