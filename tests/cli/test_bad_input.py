@@ -420,3 +420,74 @@ def test_scenario_usage_on_plan_and_validate(corpus, tmp_path):
     out = tmp_path / "plan.json"
     r, s = run(["plan", "--scenario", "", "--output", out])
     check(r, s, 2, "unknown scenario", out)
+
+
+# --- validate --top, sweep, study -----------------------------------------------------------
+
+
+@pytest.mark.parametrize("plan, names", PLAN_CASES)
+def test_validate_top_bad_plan(corpus, tmp_path, plan, names):
+    out = tmp_path / "report.json"
+    p = corpus.get(plan, corpus["dir"] / plan)
+    r, s = run(["validate", p, "--top", "2", "--workers", "1", "--output", out])
+    check(r, s, 1, names, out)
+
+
+@pytest.mark.parametrize(
+    "extra, names",
+    [(["--top", "0"], "--top 0"), (["--top", "2", "--index", "1"], "--index"),
+     (["--top", "2", "--record", "x.rrd"], "--record"), (["--top", "2", "--workers", "0"], "--workers")],
+)
+def test_validate_top_usage(corpus, tmp_path, extra, names):
+    out = tmp_path / "report.json"
+    r, s = run(["validate", corpus["plan.json"], *extra, "--output", out])
+    check(r, s, 2, names, out)
+
+
+# sweep has no --mesh option; four cases are known failures of graspdebris/robust (reported)
+_SWEEP_XFAIL = {
+    "plan_no_contacts.json": "internal error (AxisError) instead of 'no contacts'",
+    "plan_one_contact.json": "runs (every run an error) and exits 0 instead of refusing 1 contact",
+    "plan_formation_not_object.json": "internal error (TypeError) instead of 'formation 0 must be an object'",
+    "plan_changed.json": "no sha256 check: runs on the changed mesh, every run an error, exit 0",
+}
+SWEEP_CASES = [
+    pytest.param(p, n.replace(" (moved? pass --mesh PATH)", "").replace("the plan's mesh file", "mesh file"),
+                 marks=[pytest.mark.xfail(reason=_SWEEP_XFAIL[p])] if p in _SWEEP_XFAIL else [])
+    for p, n in PLAN_CASES
+]
+
+
+@pytest.mark.parametrize("plan, names", SWEEP_CASES)
+def test_sweep_bad_plan(corpus, tmp_path, plan, names):
+    out = tmp_path / "sweep.json"
+    p = corpus.get(plan, corpus["dir"] / plan)
+    r, s = run(["sweep", p, "--runs", "2", "--workers", "1", "--output", out])
+    check(r, s, 1, names, out)
+
+
+@pytest.mark.parametrize(
+    "extra, names",
+    [(["--runs", "0"], "--runs"), (["--seed", "-1"], "--seed"), (["--workers", "0"], "--workers"),
+     (["--index", "7"], "--index 7")],
+)
+def test_sweep_usage(corpus, tmp_path, extra, names):
+    out = tmp_path / "sweep.json"
+    r, s = run(["sweep", corpus["plan.json"], *extra, "--output", out])
+    check(r, s, 2, names, out)
+
+
+@pytest.mark.parametrize("mesh, names", MESH_CASES)
+def test_study_bad_mesh(corpus, tmp_path, mesh, names):
+    out = tmp_path / "study.json"
+    r, s = run(["study", corpus[mesh], "--formations", "3", "--runs", "1", "--workers", "1", "--output", out])
+    check(r, s, 1, names, out)
+
+
+@pytest.mark.parametrize("config, names", CONFIG_CASES)
+def test_study_bad_config(corpus, tmp_path, config, names):
+    out = tmp_path / "study.json"
+    cfg = corpus.get(config, corpus["dir"] / config)
+    r, s = run(["study", corpus["cube.stl"], "--config", cfg, "--formations", "3", "--runs", "1",
+                "--workers", "1", "--output", out])
+    check(r, s, 1, names, out)
