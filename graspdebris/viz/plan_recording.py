@@ -146,6 +146,9 @@ def _save(path, fill) -> None:
         fill(rec)
         rec.flush()
         rec.disconnect()
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a finished file gets the usual mode
         os.replace(tmp, p)
     except BaseException:
         try:
