@@ -128,3 +128,27 @@ def test_plan_and_validate_every_shared_mesh(tmp_path, name):
     # a run that stops early (e.g. an agent never touches) says why
     assert rep["passed"] or rep["failures"]
     assert len(rep["burns"]) == 2 or not rep["completed"]
+
+
+def test_print_scale_mesh_through_the_cli(tmp_path):
+    """NPP is a 116 mm print model: --units mm alone warns; --scale (or [debris] size) fixes it."""
+    from graspdebris.config import load_config
+    from graspdebris.geometry import load_debris
+
+    npp = get_scenario("geo_box").mesh
+    d = load_debris(npp, load_config(), "mm", 80.0)
+    pts = d.mesh.triangles_center[~d.thin_faces][::300][:4]
+    form = tmp_path / "f.json"
+    form.write_text(json.dumps({"contacts": [{"position": [float(x) for x in p]} for p in pts]}))
+    r = runner.invoke(app, ["score", str(npp), str(form), "--units", "mm", "--scale", "80", "--json"])
+    assert r.exit_code == 0, r.output
+    assert "Warning" not in r.stderr
+    assert json.loads(r.stdout)["n_contacts"] == 4
+    r = runner.invoke(app, ["score", str(npp), str(form), "--units", "mm"])
+    assert r.exit_code == 1
+    assert "looks like a print-scale model" in r.stderr  # the warning comes before the error
+    assert "off the surface" in r.stderr
+    cfg = tmp_path / "size.toml"
+    cfg.write_text("[debris]\nsize = 9.32\n")
+    r = runner.invoke(app, ["score", str(npp), str(form), "--units", "mm", "--config", str(cfg), "--json"])
+    assert r.exit_code == 0, r.output
