@@ -82,13 +82,34 @@ def build_candidate_set(debris, positions, normals, reasons, agents_cfg: dict, r
 
 
 def generate_candidates(debris, cfg, rng: np.random.Generator, count: int | None = None) -> CandidateSet:
-    """Sample ``count`` (default ``[planner] candidates``) contacts and test them."""
+    """Sample ``count`` (default ``[planner] candidates``) contacts and test them.
+
+    When thin parts (not allowed) cost more than half of the samples, a second Poisson-disk
+    pass over the other faces tops the feasible set up towards ``count`` (a small bus with
+    big wings still gets dense candidates); its samples come after the first pass's.
+    """
     keep_outs = parse_keep_outs(cfg["planner"].get("keep_out", []), debris)
     n = int(count if count is not None else cfg["planner"]["candidates"])
+    allow_thin = bool(cfg["debris"].get("allow_thin", False))
     s = sample_surface_poisson(debris.mesh, n, rng)
-    reasons = contact_reasons(debris, s.points, s.normals, cfg["agents"], keep_outs, s.faces,
-                              bool(cfg["debris"].get("allow_thin", False)))
-    return build_candidate_set(debris, s.points, s.normals, reasons, cfg["agents"], s.radius, keep_outs)
+    reasons = contact_reasons(debris, s.points, s.normals, cfg["agents"], keep_outs, s.faces, allow_thin)
+    pos, nrm, radius = s.points, s.normals, s.radius
+    thin = getattr(debris, "thin_faces", None)
+    if thin is not None and not allow_thin and np.sum(reasons == "thin") > n // 2:
+        keep = np.where(~np.asarray(thin, dtype=bool))[0]
+        if len(keep):
+            sub = debris.mesh.submesh([keep], append=True)
+            extra = max(n - int(np.sum(reasons == "")), 1)
+            s2 = sample_surface_poisson(sub, extra, rng)
+            faces2 = keep[s2.faces]
+            d, _ = cKDTree(pos).query(s2.points)
+            fresh = d >= 0.5 * s2.radius
+            p2, n2 = s2.points[fresh], np.asarray(debris.mesh.face_normals, dtype=float)[faces2[fresh]]
+            r2 = contact_reasons(debris, p2, n2, cfg["agents"], keep_outs, faces2[fresh], allow_thin)
+            pos, nrm = np.vstack([pos, p2]), np.vstack([nrm, n2])
+            reasons = np.concatenate([reasons, r2])
+            radius = min(radius, s2.radius)
+    return build_candidate_set(debris, pos, nrm, reasons, cfg["agents"], radius, keep_outs)
 
 
 def refine_candidates(debris, cfg, cands: CandidateSet, formations, level: int,

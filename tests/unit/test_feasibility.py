@@ -133,3 +133,22 @@ def test_no_feasible_contact_says_why(cube_path):
     cfg = load_config(overrides={"agents": {"pad_radius": 1.5}})
     with pytest.raises(PlanningError, match="no feasible contact.*(not flat|overhangs)"):
         plan_formations(load_debris(cube_path, cfg), cfg)
+
+
+def test_thin_wings_are_kept_out_and_the_bus_still_gets_candidates(tmp_path):
+    from graspdebris.planner.candidates import generate_candidates
+
+    bus = trimesh.creation.box(extents=(1.5, 1.5, 1.5))
+    wings = []
+    for s in (1, -1):
+        w = trimesh.creation.box(extents=(6.0, 0.02, 2.0))  # 2 cm thick: thin
+        w.apply_translation([s * 3.8, 0.0, 0.0])
+        wings.append(w)
+    d, cfg = _debris(tmp_path, trimesh.util.concatenate([bus] + wings))
+    if d.thin_faces is None or not np.any(d.thin_faces):
+        pytest.skip("thin-part detection not available")
+    cfg = cfg.with_overrides({"planner": {"candidates": 200}})
+    c = generate_candidates(d, cfg, np.random.default_rng(0))
+    assert np.sum(c.reasons == "thin") > 100  # the wings hold most of the area
+    assert np.all(np.abs(c.pos[:, 0]) <= 0.75 + 1e-9)  # every feasible contact is on the bus
+    assert c.n_feasible >= 60  # topped up by the second pass over the bus alone
