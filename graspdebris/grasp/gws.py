@@ -4,8 +4,13 @@
 * Linf GWS: Minkowski sum over contacts of conv({0} U {w_ij}). Its explicit hull has
   (k+1)^n points; instead we grow an inner hull from support points
   (``expanding_polytope``): h(u) = sum_i max(0, max_j u . w_ij). The inner hull's nearest
-  facet is a lower bound on the exact distance; when the support value along that facet's
-  normal equals its offset, the facet lies on the true boundary and the bound is exact.
+  facet is a lower bound on the exact distance, every support value an upper bound; the
+  iteration stops when they meet (the nearest facet lies on the true boundary). A warm
+  start (projected subgradient descent of h on the sphere) gives a good upper bound first,
+  so facets above it are never refined; points are shrunk by 1e-10 towards the origin
+  (still inside, general position for qhull) and the final value is refitted through the
+  unshrunk facet vertices. 4 x 8: ~10 ms CPU, ~1500 x faster than the explicit hull here;
+  the Linf volume comes from a mixed subdivision instead (grasp/linf_volume.py).
 
 Degenerate sets (rank < 6, coplanar, duplicates) give distance 0, never a qhull exception.
 """
