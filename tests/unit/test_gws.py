@@ -201,3 +201,17 @@ def test_symmetric_cube_linf_positive():
     assert e1 <= einf <= 6 * e1 * (1 + 1e-12)  # here the upper end: 1/6 and 1.0
     # the zero term makes the Linf GWS contain 2 * conv of two opposite contacts' edges
     assert einf > 2 * e1
+
+
+@pytest.mark.slow
+def test_four_by_eight_equals_explicit_hull():
+    """The full-size case (4 contacts x 8 edges, 6561 explicit points, ~15 s): epsilon,
+    task quality and volume of the Linf GWS equal the explicit hull's."""
+    rng = np.random.default_rng(11)
+    W = sphere_formation(rng, 4, m=8)
+    H = explicit_hull(W)
+    nrm, off = H.equations[:, :-1], -H.equations[:, -1]
+    assert M.epsilon_linf(W) == pytest.approx(float(off.min()), rel=1e-9)
+    Q, a = np.diag([1.0, 4.0, 25.0, 25.0, 25.0, 25.0]), np.zeros(6)
+    assert M.task_quality_linf(W, Q, a) == pytest.approx(M.li_sastry_from_facets(nrm, off, Q, a), rel=1e-9)
+    assert M.volume_linf(W) == pytest.approx(float(H.volume), rel=1e-9)
