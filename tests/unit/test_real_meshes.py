@@ -182,8 +182,8 @@ def test_100k_face_deep_space_1(tmp_path):
     _subdivided_ds1(p)
     d = load_debris(p, load_config())
     assert len(d.mesh.faces) > 95_000
-    frac, hits = outward_hits(d.mesh, n=200)
-    assert frac >= 0.98 and hits > 50
+    frac, hits = outward_hits(d.mesh, n=1000)  # about 99% (seeds 0-2: 0.996, 0.989, 0.989)
+    assert frac >= 0.98 and hits > 300
     c, a = d.mesh.triangles_center, d.mesh.area_faces
     wings = np.abs(c[:, 0]) > 1.0
     assert a[wings & d.thin_faces].sum() / a[wings].sum() > 0.95
