@@ -6,7 +6,9 @@ Measured in one run on this machine, wall clock including the process pool's sta
 * sweep: ``--runs`` sampled-error validations of one formation (``graspdebris sweep``);
 * validate --top: the ``--top`` formations of a plan (``graspdebris validate --top K``).
 Both print serial s, parallel s and the ratio (target >= 1.7 for 2 workers on 2 cores), and
-check that the parallel results equal the serial ones (apart from wall-clock fields).
+check that the parallel results equal the serial ones (apart from wall-clock fields). First it
+measures the machine's capacity (a pure CPU loop on 1 vs N processes): on a shared machine the
+ratio cannot beat it.
 ``scripts/bench_validate.py`` calls ``parallel_speedup`` at its end.
 """
 
@@ -55,6 +57,29 @@ def bench_plan(folder: Path, burn_window: float) -> tuple[dict, object]:
     return plan, cfg
 
 
+def _burn(n: int) -> float:
+    s = 0
+    for i in range(n):
+        s += i * i
+    return float(s)
+
+
+def machine_capacity(workers: int, n: int = 20_000_000, jobs: int = 4) -> float:
+    """Speed-up a pure CPU loop gets from ``workers`` spawned processes right now (other load
+    on the machine lowers it): the ceiling for the validation speed-up measured beside it."""
+    from concurrent.futures import ProcessPoolExecutor
+    import multiprocessing as mp
+
+    t0 = time.perf_counter()
+    for _ in range(jobs):
+        _burn(n)
+    serial = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
+        list(ex.map(_burn, [n] * jobs))
+    return serial / (time.perf_counter() - t0)
+
+
 def _timed(fn):
     t0 = time.perf_counter()
     out = fn()
@@ -63,6 +88,9 @@ def _timed(fn):
 
 def parallel_speedup(runs: int = 8, workers: int = 2, burn_window: float = 20.0, top: int = 4) -> dict:
     """Serial vs ``workers`` processes on a sweep of ``runs`` and on validate --top ``top``; prints a table."""
+    cap = machine_capacity(workers)
+    print(f"machine capacity: a pure CPU loop runs x{cap:.2f} faster on {workers} processes than on 1 "
+          f"(ideal x{workers}; less when other work shares the cores)")
     with tempfile.TemporaryDirectory() as tmp:
         plan, cfg = bench_plan(Path(tmp), burn_window)
         debris = load_plan_debris(plan, cfg)
@@ -81,7 +109,7 @@ def parallel_speedup(runs: int = 8, workers: int = 2, burn_window: float = 20.0,
         same_top = strip_timing(s_top["results"]) == strip_timing(p_top["results"])
         print(f"validate --top {k}: serial {s_tt:6.1f} s, pool x{min(workers, k)} {p_tt:6.1f} s, "
               f"speed-up x{s_tt / p_tt:4.2f}, results equal: {same_top}")
-    return {"sweep": {"runs": runs, "serial_s": s_t, "parallel_s": p_t, "speedup": s_t / p_t, "equal": same,
+    return {"capacity": cap, "sweep": {"runs": runs, "serial_s": s_t, "parallel_s": p_t, "speedup": s_t / p_t, "equal": same,
                       "per_run_s": per_run},
             "validate_top": {"top": k, "serial_s": s_tt, "parallel_s": p_tt, "speedup": s_tt / p_tt,
                              "equal": same_top}}
