@@ -470,6 +470,8 @@ def _parallel_checks(workers: Optional[int], ray: Optional[str], plot: Optional[
 
     if workers is not None and workers < 1:
         raise UsageError(f"--workers must be >= 1 (got {workers})")
+    if plot is not None and plot.suffix.lower() != ".png":
+        raise UsageError(f"--plot {plot}: must end in .png")
     if ray is not None:
         if not ray.strip():
             raise UsageError("--ray needs an address HOST:PORT or 'auto'")
@@ -506,6 +508,8 @@ def sweep(
         raise UsageError(f"--runs must be >= 1 (got {runs})")
     if seed is not None and seed < 0:
         raise UsageError(f"--seed must be >= 0 (got {seed})")
+    if record is not None and record.suffix.lower() != ".rrd":
+        raise UsageError(f"--record {record}: must end in .rrd")
     n_workers = _parallel_checks(workers, ray, plot)
     data = load_plan(plan)
     if not 0 <= index < len(data["formations"]):

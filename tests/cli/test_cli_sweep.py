@@ -73,6 +73,8 @@ def test_sweep_writes_report_recording_and_png(files):
         (["--seed", "-1"], 2, "--seed must be >= 0"),
         (["--ray", " "], 2, "--ray needs an address"),
         (["--ray", "nonsense"], 2, "expected HOST:PORT"),
+        (["--plot", "x.jpg"], 2, "must end in .png"),
+        (["--record", "x.txt"], 2, "must end in .rrd"),
         (["--ray", "127.0.0.1:1"], 1, "cannot reach a Ray head there"),
     ],
 )
