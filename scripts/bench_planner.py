@@ -103,16 +103,19 @@ def brute_force_case(n_cands: int = 30) -> dict:
     t_brute = time.perf_counter() - t
     settings = SearchSettings(agents=4, top=1, restarts=4, coarse_steps=3000, max_evaluations=4000,
                               time_limit=600.0, distinct_radius=DISTINCT_FRACTION * d.size)
-    t = time.perf_counter()
     make = lambda cc: (Surrogate(W, "epsilon_l1", cfg), ExactObjective(d, cfg, "epsilon_l1", cc, W),  # noqa: E731
                        HullSurrogate(d, cc, "epsilon_l1", cfg))
-    r = search(c, make, settings, np.random.default_rng(1), refine=None)
-    t_plan = time.perf_counter() - t
-    v = r.best[0].value
+    runs = []
+    for seed in (1, 2, 3):
+        t = time.perf_counter()
+        r = search(c, make, settings, np.random.default_rng(seed), refine=None)
+        runs.append({"seed": seed, "best": r.best[0].value, "seconds": time.perf_counter() - t,
+                     "evaluations": r.evaluations})
+    q = min(x["best"] for x in runs) / best if best else 0.0
+    tr = max(x["seconds"] for x in runs) / t_brute
     return {"feasible_candidates": c.n_feasible, "combinations": n_combo, "brute_best": best,
-            "brute_seconds": t_brute, "planner_best": v, "planner_seconds": t_plan,
-            "planner_evaluations": r.evaluations, "quality_ratio": v / best if best else None,
-            "time_ratio": t_plan / t_brute, "pass": bool(best and v >= 0.99 * best and t_plan <= t_brute / 20)}
+            "brute_seconds": t_brute, "planner_runs": runs, "worst_quality_ratio": q, "worst_time_ratio": tr,
+            "pass": bool(q >= 0.99 and tr <= 1 / 20)}
 
 
 def versus_random(name: str, mesh: Path, base_cfg: Path | None, extra: dict, objective: str, budget: int,
@@ -214,10 +217,11 @@ def main() -> int:
         print(f"[1] sphere epsilon_l1 {s['epsilon_l1']:.6f} = {s['ratio_to_tetrahedron']:.4f} x 0.343027 "
               f"({s['evaluations']} exact evals, {s['seconds']:.1f} s) {'PASS' if s['pass'] else 'FAIL'}", flush=True)
         out["brute_force"] = b = brute_force_case()
+        runs = ", ".join(f"{x['best']:.6f} in {x['seconds']:.2f} s ({x['evaluations']} evals)" for x in b["planner_runs"])
         print(f"[2] 30 candidates ({b['feasible_candidates']} feasible, {b['combinations']} spaced 4-sets): brute "
-              f"{b['brute_best']:.6f} in {b['brute_seconds']:.1f} s; planner {b['planner_best']:.6f} in "
-              f"{b['planner_seconds']:.2f} s ({b['planner_evaluations']} evals): quality {b['quality_ratio']:.4f}, "
-              f"time 1/{1 / b['time_ratio']:.1f} {'PASS' if b['pass'] else 'FAIL'}", flush=True)
+              f"{b['brute_best']:.6f} in {b['brute_seconds']:.1f} s; planner seeds 1-3: {runs}: worst quality "
+              f"{b['worst_quality_ratio']:.4f}, worst time 1/{1 / b['worst_time_ratio']:.1f} "
+              f"{'PASS' if b['pass'] else 'FAIL'}", flush=True)
         meshes = {"ldef": (data_dir("models") / "debris" / "orbiter_LDEF.obj", data_dir("configs") / "ldef.toml", {})}
         for name, (p, extra) in procedural_meshes(folder).items():
             meshes[name] = (p, None, extra)

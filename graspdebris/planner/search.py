@@ -10,7 +10,7 @@
    exact local search (first improvement, moves tried in surrogate order) climbs from the
    best of them in turn; the candidates are then densified around the best formations
    (``refine``, up to four levels, each finer) and the climb repeats; finally iterated kicks (re-place one or
-   two agents at random) climb again while budget remains.
+   two agents at random) climb again, until 2 x ``restarts`` kicks in a row bring nothing.
 4. The best ``top`` distinct formations by (force closure, exact value) are returned.
 
 Budgets: ``max_evaluations`` exact evaluations (deterministic) and ``time_limit`` seconds.
@@ -274,9 +274,10 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
         st.cands, st.surrogate, st.exact, st.mid = bigger, sur2, ex2, mid2
         alive = st.climb_from_best(len(tops))
     # iterated local search: kick the best (one or two agents re-placed) and climb again
-    kicks = 0
-    while alive and st.cache and kicks < 4 * settings.restarts:
+    kicks, stale = 0, 0
+    while alive and st.cache and kicks < 4 * settings.restarts and stale < 2 * settings.restarts:
         kicks += 1
+        before = st.ranked()[0].key
         base = np.array(st.ranked()[0].idx)
         new = base.copy()
         for i in rng.choice(n, size=min(n, 1 + kicks % 2), replace=False):
@@ -288,6 +289,7 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
                 new[i] = int(rng.choice(choices))
         e = st.evaluate(new)
         alive = e is not None and st.climb(e) is not None
+        stale = stale + 1 if st.ranked()[0].key <= before else 0  # stop after 2 x `restarts` idle kicks
     if not st.cache:
         raise PlanningError("the search ran out of time or evaluations before scoring any formation "
                             "(raise --time-limit or --max-evaluations)")
