@@ -27,10 +27,11 @@ DIM = 6
 CLOSURE_TOL = 1e-9
 _REL_TOL = 1e-11  # support-vs-facet tightness, relative to the wrench scale
 _SHRINK = 1e-10  # random inward shrink of inner-hull points (general position for qhull)
-# Incremental qhull (5-10x faster here than rebuilding every step). Only on shrunk points:
-# unshrunk Minkowski-sum points are degenerate, and a qhull topology error inside scipy's
-# add_points exits the process. scripts/bench_metrics.py --stress runs it on many hard sets.
-_INCREMENTAL = True
+# Incremental qhull is 1.5-10x faster than rebuilding every step, but a qhull topology
+# error inside scipy's add_points calls exit() (code 7, qh_ERRtopology) instead of raising:
+# random 3-8 contact formations on LDEF hit it even on shrunk points (see
+# tests/unit/test_gws_no_exit.py). Off until scipy raises there; rebuilds are safe.
+_INCREMENTAL = False
 
 
 def safe_hull(points: np.ndarray) -> ConvexHull | None:
