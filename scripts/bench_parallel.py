@@ -64,7 +64,7 @@ def _burn(n: int) -> float:
     return float(s)
 
 
-def machine_capacity(workers: int, n: int = 20_000_000, jobs: int = 4) -> float:
+def machine_capacity(workers: int, n: int = 50_000_000, jobs: int = 4) -> float:
     """Speed-up a pure CPU loop gets from ``workers`` spawned processes right now (other load
     on the machine lowers it): the ceiling for the validation speed-up measured beside it."""
     from concurrent.futures import ProcessPoolExecutor
