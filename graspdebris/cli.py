@@ -586,7 +586,8 @@ def study(
     typer.echo(dumps(report) if json_out else format_study(res))
 
 
-DEMO_BURN_WINDOW = 30.0  # s of each burn the demo simulates (the rest is extrapolated)
+DEMO_BURN_WINDOW = 200.0  # s of each burn the demo simulates: long enough for the pads to settle, so the
+# linear creep extrapolation starts from the settled rate (LDEF: 30 s windows over-predicted slip 27x)
 DEMO_TIME_LIMIT = 60.0  # s of planning search the demo allows
 DEMO_MAX_EVALUATIONS = 400  # exact metric evaluations of the demo's search
 

@@ -127,7 +127,8 @@ def test_exported_scene_loads(good):
 def test_antipodal_two_contacts_fail(cube_path):
     """Two antipodal contacts cannot hold the attitude about the line through them (only the pads'
     torsional friction resists a torque about x): the validation fails, saying which test."""
-    plan, cfg = make_plan(cube_path, CUBE2_POS, CUBE2_NRM, {"validate": {"burn_window": 2.0, "disturbance_time": 1.0}})
+    plan, cfg = make_plan(cube_path, CUBE2_POS, CUBE2_NRM, {"validate": {
+        "burn_window": 2.0, "disturbance_time": 1.0, "disturbance_factor": 1.0}})
     rep = validate_plan(plan, 0, cfg, ValidateOptions(coast_and_burn2=False))
     assert rep.completed and not rep.passed
     tx = [t for t in rep.disturbance_tests if t.kind == "torque" and abs(t.direction[0]) == 1.0]
