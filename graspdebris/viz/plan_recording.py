@@ -21,12 +21,11 @@ Compute helpers (``gws_slice``) are plain numpy; only ``_log_*``/``record_*`` to
 
 from __future__ import annotations
 
-import os
-import tempfile
-from pathlib import Path
 
 import numpy as np
 import rerun as rr
+
+from .recording import write_recording
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
@@ -136,26 +135,7 @@ def _log_keep_outs(rec, debris, keep_outs) -> None:
 
 def _save(path, fill) -> None:
     """Create a recording, let ``fill(rec)`` log into it, write it atomically to ``path``."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    os.close(fd)
-    try:
-        rec = rr.RecordingStream("graspdebris")
-        rec.save(tmp)
-        fill(rec)
-        rec.flush()
-        rec.disconnect()
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a finished file gets the usual mode
-        os.replace(tmp, p)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    write_recording(path, fill)
 
 
 def record_plan(path, debris, result, cfg) -> None:

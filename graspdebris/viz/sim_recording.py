@@ -17,12 +17,12 @@ beside the plots. The file is written to a temporary name and renamed when compl
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
+
+from .recording import write_recording
 import rerun.blueprint as rrb
 
 from ..geometry.frames import wxyz_to_xyzw
@@ -144,20 +144,5 @@ def _blueprint(n: int) -> rrb.Blueprint:
 
 def record_validation(path: str | Path, log, report: dict) -> None:
     """Write the recording of one validation run to ``path`` (.rrd)."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    os.close(fd)
-    try:
-        rec = rr.RecordingStream("graspdebris_validate")
-        rec.save(tmp, default_blueprint=_blueprint(log.agent_pos.shape[1] if len(log.times) else 0))
-        _log(rec, log, report)
-        rec.flush()
-        rec.disconnect()
-        os.replace(tmp, p)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    n_agents = log.agent_pos.shape[1] if len(log.times) else 0
+    write_recording(path, lambda rec: _log(rec, log, report), "graspdebris_validate", _blueprint(n_agents))
