@@ -515,6 +515,9 @@ def sweep(
     if not 0 <= index < len(data["formations"]):
         raise UsageError(f"--index {index} out of range (plan has {len(data['formations'])} formations)")
     cfg = sweep_config(data, config)
+    from .sim.validate import check_formation
+
+    check_formation(data, index, cfg)  # a broken plan fails here, once, not in every run
     total = int(cfg["sweep"]["runs"] if runs is None else runs)
     on_result, bar = _progress(total, "sweep", json_out)
     with bar:

@@ -99,18 +99,28 @@ def load_plan_debris(plan: dict, cfg, mesh_path: str | None = None):
     return load_debris(path, cfg, units, scale)
 
 
-def prepare(plan: dict, index: int, cfg, mesh_path: str | None = None, use_cache: bool = True) -> Prepared:
+def check_formation(plan: dict, index: int, cfg, mesh_path: str | None = None):
+    """The plan's debris and formation ``index`` on its surface, checked (FormationError/MeshError).
+
+    Returns (debris, positions (n, 3), outward normals (n, 3)) in mesh axes.
+    """
     from ..geometry import project_contacts
 
     forms = plan["formations"]
     if not (0 <= index < len(forms)):
         raise FormationError(f"--index {index} out of range (plan has {len(forms)} formations)")
-    form = parse_contacts(forms[index].get("contacts") if isinstance(forms[index], dict) else None,
-                          f"formation {index}")
+    if not isinstance(forms[index], dict):
+        raise FormationError(f"formation {index} must be an object")
+    form = parse_contacts(forms[index].get("contacts"), f"formation {index}")
     if len(form.positions) < 2:
         raise FormationError(f"formation {index}: needs at least 2 contacts (got {len(form.positions)})")
     debris = load_plan_debris(plan, cfg, mesh_path)
     pos, nrm, _ = project_contacts(debris, form.positions, form.normals)
+    return debris, pos, nrm
+
+
+def prepare(plan: dict, index: int, cfg, mesh_path: str | None = None, use_cache: bool = True) -> Prepared:
+    debris, pos, nrm = check_formation(plan, index, cfg, mesh_path)
     sc = cfg["sim"]
     hulls = decompose(debris.mesh, sc["coacd_threshold"], sc["coacd_max_hulls"], use_cache=use_cache)
     pb = debris.to_body(pos)

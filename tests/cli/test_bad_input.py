@@ -445,15 +445,8 @@ def test_validate_top_usage(corpus, tmp_path, extra, names):
 
 
 # sweep has no --mesh option; four cases are known failures of graspdebris/robust (reported)
-_SWEEP_XFAIL = {
-    "plan_no_contacts.json": "internal error (AxisError) instead of 'no contacts'",
-    "plan_one_contact.json": "runs (every run an error) and exits 0 instead of refusing 1 contact",
-    "plan_formation_not_object.json": "internal error (TypeError) instead of 'formation 0 must be an object'",
-    "plan_changed.json": "no sha256 check: runs on the changed mesh, every run an error, exit 0",
-}
 SWEEP_CASES = [
-    pytest.param(p, n.replace(" (moved? pass --mesh PATH)", "").replace("the plan's mesh file", "mesh file"),
-                 marks=[pytest.mark.xfail(reason=_SWEEP_XFAIL[p])] if p in _SWEEP_XFAIL else [])
+    (p, n.replace(" (moved? pass --mesh PATH)", "").replace("the plan's mesh file", "mesh file"))
     for p, n in PLAN_CASES
 ]
 
