@@ -10,6 +10,7 @@ import json
 import math
 import os
 import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -93,16 +94,17 @@ def dumps(obj) -> str:
     return json.dumps(_finite_json(obj), indent=2, allow_nan=False)
 
 
-def write_atomic(path: str | Path, text: str | bytes) -> None:
-    """Write to a temporary file in the same folder, then rename over ``path``."""
+@contextmanager
+def atomic_output(path: str | Path):
+    """Yield a temporary path beside ``path``; when the block succeeds the file gets the mode
+    a plain open() would give (0666 & ~umask; mkstemp makes 0600) and is renamed onto
+    ``path``. When it raises, nothing is left behind."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    mode = "wb" if isinstance(text, bytes) else "w"
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    os.close(fd)
     try:
-        with os.fdopen(fd, mode) as f:
-            f.write(text)
-        # mkstemp creates 0600: give the file the mode a plain open() would (0666 & ~umask)
+        yield tmp
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
@@ -113,6 +115,14 @@ def write_atomic(path: str | Path, text: str | bytes) -> None:
         except OSError:
             pass
         raise
+
+
+def write_atomic(path: str | Path, text: str | bytes) -> None:
+    """Write to a temporary file in the same folder, then rename over ``path``."""
+    mode = "wb" if isinstance(text, bytes) else "w"
+    with atomic_output(path) as tmp:
+        with open(tmp, mode) as f:
+            f.write(text)
 
 
 def write_json(path: str | Path, obj) -> None:

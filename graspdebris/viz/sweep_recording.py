@@ -15,6 +15,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ..robust.stats import format_factor_table, FactorRow, wilson_interval
+from .recording import write_recording
 
 
 def _rows(drivers: list[dict]) -> tuple[FactorRow, ...]:
@@ -23,9 +24,11 @@ def _rows(drivers: list[dict]) -> tuple[FactorRow, ...]:
 
 
 def record_sweep(path: str | Path, sweep: dict) -> None:
-    """Write the recording of one sweep to ``path`` (.rrd)."""
-    rec = rr.RecordingStream("graspdebris_sweep")
-    rec.save(str(path))
+    """Write the recording of one sweep to ``path`` (.rrd), atomically."""
+    write_recording(path, lambda rec: _log_sweep(rec, sweep), "graspdebris_sweep")
+
+
+def _log_sweep(rec, sweep: dict) -> None:
     results = sweep.get("results") or []
     drivers = sweep.get("failure_drivers") or []
     conf = float(sweep["success"]["confidence"])
@@ -82,4 +85,3 @@ def record_sweep(path: str | Path, sweep: dict) -> None:
         collapse_panels=True,
     )
     rec.send_blueprint(blueprint)
-    rec.flush()
