@@ -77,7 +77,8 @@ def test_sweep_names_friction_when_only_friction_varies(plan):
     """Only the friction coefficient is uncertain (relative spread 0.8): low-friction runs fail,
     and the failure table puts friction first with AUC(fail) well below 0.5."""
     only_mu = {"sweep": {"placement_radius": 0.0, "friction_spread": 0.8, "mass_spread": 0.0, "com_spread": 0.0,
-                         "thrust_spread": 0.0, "pointing_error_deg": 0.0, "timing_spread": 0.0}}
+                         "thrust_spread": 0.0, "pointing_error_deg": 0.0, "timing_spread": 0.0},
+               "validate": {"disturbance_factor": 1.0}}  # the load this test was sized for
     res = run_sweep(plan, 0, sweep_config(plan, overrides=only_mu), runs=12, seed=1, workers=2)
     assert 0 < res.passed < res.runs
     top = res.factors[0]
