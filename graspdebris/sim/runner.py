@@ -176,6 +176,21 @@ class FormationSim:
         nrm[ai] = fr[idx]
         return present, dist, pos, nrm
 
+    def touching(self, tol: float = PRESENCE_TOL) -> np.ndarray:
+        """(n,) bool: the pad has a MuJoCo contact now, or its surface is within ``tol`` of a hull.
+
+        A pressed pad's contact flickers at sub-micron separations (the soft contact settles
+        at micrometre depths, so a step's vibration opens it): one snapshot of ``contacts()``
+        misses resting pads at random (on the 26.5 t External Tank, 2-4 of 6 at any instant).
+        """
+        present = self.contacts()[0]
+        for i in np.where(~present)[0]:
+            g = int(self.s.pad_geoms[i])
+            dmin = min((mujoco.mj_geomDistance(self.m, self.d, g, int(h), 2.0 * tol + self.pad_r, None)
+                        for h in self.s.debris_geoms), default=np.inf)
+            present[i] = dmin <= tol
+        return present
+
     def contact_forces(self) -> np.ndarray:
         """(n, 3) world force each agent's pad puts on the debris (mj_contactForce; for logs/tests)."""
         out = np.zeros((self.n, 3))

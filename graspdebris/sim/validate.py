@@ -6,7 +6,8 @@ Phases (DESIGN.md section 7): approach, squeeze, burn 1, coast, squeeze 2, burn 
 12 disturbance tests, each from a fresh copy of the squeezed state.
 
 * Burns: the stack acceleration is ``[validate] burn_fraction`` x the LP maximum of
-  ``grasp.forces.max_stack_acceleration`` (planned contacts), ramped over 2 s, with a small
+  ``grasp.forces.max_stack_acceleration`` (planned contacts; the touched-down hull contacts
+  when they carry more than 1% less), ramped over 2 s, with a small
   dv-tracking correction; dv = contact impulse on the debris / its mass along +y (the sum of
   ``qfrc_constraint`` on the debris' translational dofs, every physics step). With
   ``burn_window`` > 0 the first seconds are simulated and slip, rotation, dv and propellant are
@@ -44,6 +45,7 @@ BURN_AXIS = np.array([0.0, 1.0, 0.0])
 # it on more than this fraction of its control steps: the grip cannot resist it (whatever the
 # debris' inertia lets the test duration show)
 UNRESISTED_LIMIT = 0.25
+TOUCH_TOLERANCE = 0.01  # the burn is resized when the touched contacts carry > 1% less than planned
 OVERLONG_WINDOW = 60.0  # s simulated of a burn longer than [validate] max_burn_time
 
 
@@ -153,6 +155,21 @@ def _hull_points(debris, hulls: Hulls, pb, nb):
             c, _, _ = trimesh.proximity.closest_point(hm, pb[i : i + 1])
             pts[i] = c[0]
     return pts, np.linalg.norm(pts - pb, axis=1)
+
+
+def _touched_burn(sim: FormationSim, bf, mu, edges, mass, ag, margin, fmin, fraction) -> tuple[float, float]:
+    """(burn acceleration, max feasible stack acceleration at the touched contacts) m/s^2: the
+    burn is ``fraction`` x the smaller of the planned and the touched maximum (DESIGN.md 7)."""
+    p = np.where(np.isfinite(sim.touch_point_b), sim.touch_point_b, sim.contact_b)
+    nrm = np.where(np.isfinite(sim.touch_normal_b), sim.touch_normal_b, sim.normal_b)
+    nrm = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+    bt = max_stack_acceleration(p, nrm, mu, edges, mass, float(ag["mass"]), float(ag["max_thrust"]), margin, fmin,
+                                tuple(BURN_AXIS), fraction)
+    a_plan, a_touch = float(bf.max_acceleration), float(bt.max_acceleration)
+    # within TOUCH_TOLERANCE the plan's number stands (touch-down points differ at round-off
+    # between otherwise equal runs)
+    a_max = a_touch if a_touch < (1.0 - TOUCH_TOLERANCE) * a_plan else a_plan
+    return fraction * a_max, a_touch
 
 
 def _ramp(a: float, t_r: float, T: float | None, k_dv: float = 0.1):
@@ -338,6 +355,14 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
                             f"{v['approach_time']:.1f} s{hint}")
             completed = False
             raise _Stop()
+        # the burn is sized on the contacts the simulation really has: the hull surface where the
+        # pads touched, with its normals (CoACD's hulls approximate the mesh: on Deep Space 1's bus
+        # the touched normals are 10-20 deg off the planned ones and carry only 0.6 x the planned
+        # acceleration; asking for more leaves the allocation infeasible and the debris turns)
+        a_burn, a_touch = _touched_burn(sim, bf, mu, edges, deb.mass, ag, margin, fmin, float(v["burn_fraction"]))
+        if a_touch < (1.0 - TOUCH_TOLERANCE) * bf.max_acceleration:
+            notes.append(f"burn acceleration from the touched-down contacts (hull surface): max feasible "
+                         f"{a_touch:.4g} m/s^2 against {bf.max_acceleration:.4g} m/s^2 at the planned contacts")
         # 2. squeeze (preload ramped in 5 levels)
         sim.make_allocator(margin, max(deb.mass * a_burn, float(v["preload"]), 1e-3))
         pre = float(v["preload"])
@@ -346,11 +371,11 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
         say("squeeze")
         ps = sim.run_phase("squeeze", T_sq, "hold", f_min=ramp)
         prop += ps.thrust_impulse / (isp * G0)
-        present = sim.contacts()[0]
+        present = sim.touching()
         if not present.all():  # a pad bounced: give it another squeeze time to settle
             ps = sim.run_phase("squeeze", T_sq, "hold", f_min=pre)
             prop += ps.thrust_impulse / (isp * G0)
-            present = sim.contacts()[0]
+            present = sim.touching()
         if not present.all():
             failures.append(f"squeeze: agent(s) {[int(i) for i in np.where(~present)[0]]} not in contact after the "
                             f"squeeze ({2 * T_sq:.1f} s)")
