@@ -9,7 +9,8 @@
    budgets), on LDEF and on procedural shapes (box bus with solar panels, cylinder with a
    nozzle kept out), for epsilon_l1 and the default task objective: quality ratio (target
    well above 1); random search draws from the same initial candidate set;
-4. exact L1 formation evaluations per second (4 contacts x 8 edges, one core);
+4. exact L1 formation evaluations per second (4 contacts x 8 edges, one core; target >= 500)
+   against the former one-qhull path in the same run;
 5. how the acceleration objective ranks formations against Li-Sastry, Strandberg-Wahlberg
    and epsilon (Spearman over random force-closure formations on LDEF).
 
@@ -148,6 +149,12 @@ def versus_random(name: str, mesh: Path, base_cfg: Path | None, extra: dict, obj
 
 
 def l1_throughput(n: int = 400) -> dict:
+    """Exact L1 evaluations/s through ExactObjective (grasp.fast_l1 inside) against the
+    baseline in the same run: the former path, quick_non_closure + metrics.epsilon_l1_qhull (one
+    qhull of all 32 wrenches). CPU time of this process (robust to other load)."""
+    from graspdebris.grasp.metrics import epsilon_l1_qhull
+    from graspdebris.planner.objectives import quick_non_closure
+
     cfg = load_config(data_dir("configs") / "ldef.toml")
     d = load_debris(data_dir("models") / "debris" / "orbiter_LDEF.obj", cfg)
     c = generate_candidates(d, cfg, np.random.default_rng(0))
@@ -155,21 +162,42 @@ def l1_throughput(n: int = 400) -> dict:
     ex = ExactObjective(d, cfg, "epsilon_l1", c, W)
     rng = np.random.default_rng(5)
     forms = [random_formation(c.compatible, 4, rng) for _ in range(n)]
-    t = time.perf_counter()
-    res = [ex.evaluate(f) for f in forms]
-    dt = time.perf_counter() - t
+
+    def base(f):
+        Wf = W[f]
+        return 0.0 if quick_non_closure(Wf) else epsilon_l1_qhull(Wf)
+
+    def rate(fn, fs):
+        t = time.process_time()
+        out = [fn(f) for f in fs]
+        return len(fs) / max(time.process_time() - t, 1e-9), out
+
+    r_base, v_base = rate(base, forms)
+    r_new, res = rate(ex.evaluate, forms)
     closed = [f for f, (cl, _) in zip(forms, res) if cl]
-    t = time.perf_counter()
-    for f in closed:
-        ex.evaluate(f)
-    dtc = time.perf_counter() - t
+    rc_base, _ = rate(base, closed)
+    rc_new, _ = rate(ex.evaluate, closed)
+    vb, vn = np.array(v_base), np.array([v for _, v in res])
+    rel = float(np.max(np.abs(vn - vb) / np.maximum(vb, 1e-300), initial=0.0))
     sur = Surrogate(W, "epsilon_l1", cfg)
     t = time.perf_counter()
     sur.values(np.array(forms))
     dts = time.perf_counter() - t
-    return {"evals_per_s_random_formations": n / dt, "closure_fraction": len(closed) / n,
-            "evals_per_s_closure_only": len(closed) / dtc if closed else None,
+    return {"evals_per_s_random_formations": r_new, "closure_fraction": len(closed) / n,
+            "evals_per_s_closure_only": rc_new if closed else None,
+            "baseline_evals_per_s_random_formations": r_base, "baseline_evals_per_s_closure_only": rc_base,
+            "max_relative_difference_to_epsilon_l1": rel, "pass": bool(r_new >= 500 and rc_new >= 500),
             "surrogate_evals_per_s_batched": n / dts}
+
+
+def print_throughput(t: dict) -> None:
+    print(f"[4] exact L1 evaluations/s (CPU): {t['evals_per_s_random_formations']:.0f} on random formations "
+          f"({t['closure_fraction']:.0%} closure), {t['evals_per_s_closure_only']:.0f} closure-only; baseline "
+          f"qhull {t['baseline_evals_per_s_random_formations']:.0f} / {t['baseline_evals_per_s_closure_only']:.0f}"
+          f" (x{t['evals_per_s_random_formations'] / t['baseline_evals_per_s_random_formations']:.2f} / "
+          f"x{t['evals_per_s_closure_only'] / t['baseline_evals_per_s_closure_only']:.2f}); max rel. diff "
+          f"{t['max_relative_difference_to_epsilon_l1']:.1e}; surrogate batched "
+          f"{t['surrogate_evals_per_s_batched']:.0f}/s {'PASS' if t['pass'] else 'FAIL'}", flush=True)
 
 
 def objective_rankings(n: int = 60) -> dict:
@@ -208,9 +236,16 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="smaller budgets, one seed")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--throughput", action="store_true", help="only the throughput part [4]")
     args = ap.parse_args()
     q = args.quick
     out: dict = {}
+    if args.throughput:
+        out["throughput"] = t = l1_throughput()
+        print_throughput(t)
+        if args.json:
+            args.json.write_text(json.dumps(out, indent=2, default=float))
+        return 0
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         out["sphere"] = s = sphere_case(folder, 800 if q else 2000)
@@ -237,9 +272,7 @@ def main() -> int:
                     print(f"[3] {name:22s} {objective:10s} {budget:5d} evals: planner/random {r['mean_ratio']:.3f}"
                           f"  [{runs}]", flush=True)
         out["throughput"] = t = l1_throughput()
-        print(f"[4] exact L1 evaluations/s: {t['evals_per_s_random_formations']:.0f} on random formations "
-              f"({t['closure_fraction']:.0%} closure), {t['evals_per_s_closure_only']:.0f} closure-only; "
-              f"surrogate batched {t['surrogate_evals_per_s_batched']:.0f}/s", flush=True)
+        print_throughput(t)
         out["rankings"] = rk = objective_rankings(30 if q else 60)
         print("[5] rank correlation on LDEF (" + str(rk["formations"]) + " random closure formations): "
               + ", ".join(f"{k[9:]} {v:.2f}" for k, v in rk.items() if k.startswith("spearman")), flush=True)

@@ -27,6 +27,7 @@ import numpy as np
 from ..config import OBJECTIVES
 from ..errors import ConfigError, UsageError
 from ..grasp.contacts import primitive_wrenches
+from ..grasp.fast_l1 import L1Evaluator
 from ..grasp.forces import max_stack_acceleration
 from ..grasp.metrics import (
     GWSFacets,
@@ -97,7 +98,9 @@ class ExactObjective:
     """The configured objective, exactly, on formations of feasible candidates.
 
     ``evaluate(idx)`` with idx : (n,) candidate indices -> (closure: bool, value: float).
-    Counts its evaluations in ``count``.
+    Counts its evaluations in ``count``. The closure test and epsilon_l1 come from
+    ``grasp.fast_l1.L1Evaluator`` (the value of ``metrics.epsilon_l1``, ~3x faster, with the
+    candidates' support functions shared by every formation).
     """
 
     def __init__(self, debris, cfg, objective: str, cands, W_all: np.ndarray):
@@ -108,6 +111,7 @@ class ExactObjective:
         self.W_all = W_all
         self.task = debris_task(cfg["task"])
         self.count = 0
+        self._l1 = L1Evaluator(W_all)
 
     def _component(self, name: str, W: np.ndarray, idx: np.ndarray) -> float:
         t = self.task
@@ -129,7 +133,7 @@ class ExactObjective:
         idx = np.asarray(idx, dtype=int)
         self.count += 1
         W = self.W_all[idx]
-        eps1 = 0.0 if quick_non_closure(W) else epsilon_l1(W)
+        eps1 = self._l1(idx)
         closure = eps1 > 0.0
         if not closure and "acceleration" not in self.weights:
             return False, 0.0

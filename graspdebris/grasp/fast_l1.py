@@ -1,0 +1,228 @@
+"""Fast exact L1 epsilon (the planner's inner loop), equal to ``metrics.epsilon_l1``.
+
+The one-qhull epsilon is a qhull of all n k primitive wrenches: 4 contacts x 8 edges give about
+1100 simplicial facets in 6-D (each contact's 8 wrenches are coplanar, so qhull also merges),
+about 4-5 ms, although only the nearest facet is needed. Here instead:
+
+1. the same degeneracy test as ``gws.safe_hull`` (<= 6 points, or rank < 6 by SVD): 0;
+2. a cheap exact non-closure test: the L1 support h(z) = max_ij z . w_ij along a fixed set
+   of 2048 unit directions z (``directions``, the planner surrogate's set); h(z) <= 0 for one z
+   means every wrench lies in a closed half-space through the origin, so the origin is not
+   strictly inside: 0. With per-candidate supports H_c(z) precomputed (``L1Evaluator``) a
+   formation costs n x 2048 max operations (~30 us); it rejects about 60% of the
+   non-closure formations of random LDEF 4-sets;
+3. an exact expanding polytope over the finite set (``_expand``): the inner hull of a
+   subset (the support points along the +-axes and the 8 directions z with the smallest
+   h(z), then 2 points per step, those of the nearest facets) bounds the distance from
+   below, support values from above; about 3.5 qhulls of ~16 points (~150 facets) instead
+   of one of 32 points (~1100 facets);
+4. a refit of every inner-hull facet at the returned value through its unshrunk
+   vertices (the exact hyperplane of a facet of conv(W), as qhull computes it).
+
+Values agree with the one-qhull value (``metrics.epsilon_l1_qhull``) to <= 4e-13 relative
+on 5500 test formations (qhull's own round-off: changing only its initial simplex moves it
+by 1.4e-13), with the same closure decision; tests/unit/test_fast_l1.py. LDEF 4 x 8:
+~1100 evaluations/s on random formations, ~590 closure-only, against 256 / 229 for one
+qhull (scripts/bench_planner.py --throughput, CPU time, one core). ``metrics.epsilon_l1``
+is this function.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from .gws import CLOSURE_TOL, DIM, hull_distance, l1_hull
+
+N_DIRECTIONS = 2048
+N_SEEDS = 8
+_DIR_SEED = 20240607
+
+
+def directions(q: int = N_DIRECTIONS, dim: int = DIM) -> np.ndarray:
+    """Fixed unit directions (q, dim): +-axes, +-pairs of axes, then random (seeded)."""
+    e = np.eye(dim)
+    dirs = [e, -e]
+    for i in range(dim):
+        for j in range(i + 1, dim):
+            for si in (1.0, -1.0):
+                for sj in (1.0, -1.0):
+                    dirs.append(((si * e[i] + sj * e[j]) / np.sqrt(2.0))[None])
+    Z = np.vstack(dirs)
+    rng = np.random.default_rng(_DIR_SEED)
+    R = rng.normal(size=(max(q - len(Z), 0), dim))
+    Z = np.vstack([Z, R / np.linalg.norm(R, axis=1, keepdims=True)])
+    return Z[:q]
+
+
+def _degenerate(P: np.ndarray) -> bool:
+    """gws.safe_hull's test: too few points, or not full-dimensional."""
+    if len(P) <= P.shape[1]:
+        return True
+    s = np.linalg.svd(P - P.mean(axis=0), compute_uv=False)
+    return bool(s[-1] <= 1e-10 * max(s[0], 1e-300))
+
+
+def _support(P: np.ndarray):
+    def support(U):
+        d = U @ P.T  # (q, p)
+        j = np.argmax(d, axis=1)
+        return d[np.arange(len(U)), j], P[j]
+
+    return support
+
+
+def _refit(P: np.ndarray, simplices: np.ndarray) -> float:
+    """min over facets (their vertex rows of P, (f, d)) of h(u), u the unit normal of the
+    hyperplane through the unshrunk vertices (inf if none is well defined)."""
+    if len(simplices) == 0:
+        return np.inf
+    X = P[simplices]  # (f, d, d)
+    ok = np.abs(np.linalg.det(X)) > 1e-14 * np.abs(X).max(axis=(1, 2)) ** X.shape[1]
+    if not np.any(ok):
+        return np.inf
+    n = np.linalg.solve(X[ok], np.ones((int(ok.sum()), X.shape[1], 1)))[..., 0]  # n . x = 1 on the facet
+    norm = np.linalg.norm(n, axis=1)
+    good = np.isfinite(norm) & (norm > 0)
+    if not np.any(good):
+        return np.inf
+    U = n[good] / norm[good, None]
+    return float((U @ P.T).max(axis=1).min())
+
+
+_SHRINK = 1e-10  # inward shrink of the inner-hull points (general position, as in gws)
+_SHRINK_FACTORS = 1.0 - _SHRINK * np.random.default_rng(0).random(4096)  # fixed: deterministic
+_OPTIONS = ("Q12", "Qx Q12")
+_MAX_NEW = 2  # support points added per step, nearest facets first (fewer, smaller hulls pay)
+
+
+def _hull(points: np.ndarray):
+    for opt in _OPTIONS:
+        try:
+            return ConvexHull(points, qhull_options=opt)
+        except (QhullError, ValueError):
+            continue
+    return None
+
+
+def _expand(P: np.ndarray, seeds: np.ndarray) -> float | None:
+    """Exact distance from the origin to the boundary of conv(P) (P (p, d), seeds (s, d)
+    unit directions), or None when qhull fails (the caller falls back to epsilon_l1).
+
+    Expanding polytope over the finite set: the inner hull of a subset S (shrunk by a fixed
+    factor in [1 - 1e-10, 1] per row: inside conv(P) once the origin is, general position
+    for qhull) gives the lower bound (its nearest facet), every support value h(u) an upper
+    bound; the facets below the upper bound are queried (all at once, one matrix product),
+    their support points beyond them added, until the nearest facet is tight."""
+    p, dim = P.shape
+    scale = float(np.abs(P).max())
+    tol = 1e-14 * max(scale, 1e-300)
+    D = np.vstack([np.eye(dim), -np.eye(dim), seeds]) @ P.T  # (q, p)
+    h0 = D.max(axis=1)
+    if float(h0.min()) <= tol:
+        return 0.0
+    upper = float(h0.min())
+    active = np.zeros(p, dtype=bool)
+    active[np.argmax(D, axis=1)] = True
+    shrunk = P * _SHRINK_FACTORS[:p, None]
+    for _ in range(4 * p):
+        if active.sum() <= dim:
+            active[:] = True
+        rows = np.flatnonzero(active)
+        hull = _hull(shrunk[rows])
+        if hull is None:
+            if active.all():
+                return None
+            active[:] = True
+            continue
+        eq = hull.equations
+        off = -eq[:, -1]
+        lower = float(off.min())
+        slack = 4.0 * _SHRINK * abs(upper) + tol
+        if lower >= upper - slack:
+            cand = off <= upper * (1.0 + 1e-9) + tol
+            return min(upper, _refit(P, rows[hull.simplices[cand]]))
+        cand = np.flatnonzero(off < upper - slack)
+        cand = cand[np.argsort(off[cand], kind="stable")]
+        d = eq[cand, :-1] @ P.T  # (c, p) support of conv(P) along the candidate normals
+        j = np.argmax(d, axis=1)
+        h = d[np.arange(len(cand)), j]
+        if float(h.min()) <= tol:  # conv(P) lies in a half-space through the origin
+            return 0.0
+        upper = min(upper, float(h.min()))
+        beyond = (h - off[cand] > 4.0 * _SHRINK * np.abs(h) + tol) & ~active[j]
+        new = j[beyond]
+        if len(new) == 0:
+            if active.all():
+                return None
+            continue  # the upper bound came down to the nearest facets: tight next pass
+        _, first = np.unique(new, return_index=True)
+        active[new[np.sort(first)][:_MAX_NEW]] = True
+    return None
+
+
+def epsilon_from_support(P: np.ndarray, hz: np.ndarray, Z: np.ndarray) -> float:
+    """Exact L1 epsilon of the wrench set P (p, 6), given its support hz (q,) along Z (q, 6)."""
+    if _degenerate(P):
+        return 0.0
+    if float(hz.min()) <= 0.0:
+        return 0.0
+    seeds = Z[np.argsort(hz, kind="stable")[:N_SEEDS]]
+    v = _expand(P, seeds) if len(P) <= len(_SHRINK_FACTORS) else None
+    if v is None:  # qhull failed on a subset: the one-qhull path
+        return hull_distance(l1_hull(P[None]))
+    return v if v > CLOSURE_TOL else 0.0
+
+
+def support_table(W: np.ndarray, Z: np.ndarray, chunk: int = 64) -> np.ndarray:
+    """max_j z . w_cj for every candidate c : W (f, k, d), Z (q, d) -> (f, q).
+
+    Elementwise products summed in a fixed order (bitwise the same whatever f, so a
+    formation's support is the same bits from a shared table or from its own wrenches)."""
+    W = np.asarray(W, dtype=float)
+    out = np.empty((W.shape[0], len(Z)))
+    for s in range(0, W.shape[0], chunk):
+        Wc = W[s : s + chunk]
+        acc = Wc[..., 0, None] * Z[:, 0]
+        for i in range(1, W.shape[-1]):
+            acc += Wc[..., i, None] * Z[:, i]
+        out[s : s + chunk] = acc.max(axis=1)
+    return out
+
+
+def fast_epsilon_l1(W: np.ndarray) -> float:
+    """W : (n, k, 6) -> exact L1 epsilon (``metrics.epsilon_l1``)."""
+    W = np.ascontiguousarray(W, dtype=float)
+    P = W.reshape(-1, W.shape[-1])
+    if W.ndim != 3:
+        return hull_distance(l1_hull(W))
+    Z = _directions_cached(P.shape[1])
+    return epsilon_from_support(P, support_table(W, Z).max(axis=0), Z)
+
+
+_Z_CACHE: dict = {}
+
+
+def _directions_cached(dim: int) -> np.ndarray:
+    Z = _Z_CACHE.get(dim)
+    if Z is None:
+        Z = _Z_CACHE[dim] = directions(N_DIRECTIONS, dim)
+    return Z
+
+
+class L1Evaluator:
+    """Exact L1 epsilon of formations of candidates sharing precomputed supports.
+
+    W_all : (f, k, 6) primitive wrenches of every candidate. ``__call__(idx)`` with idx :
+    (n,) candidate indices -> ``fast_epsilon_l1(W_all[idx])``, the same bits.
+    """
+
+    def __init__(self, W_all: np.ndarray):
+        self.W_all = np.ascontiguousarray(W_all, dtype=float)
+        self.Z = _directions_cached(self.W_all.shape[-1])
+        self.H = support_table(self.W_all, self.Z)  # (f, q)
+
+    def __call__(self, idx) -> float:
+        idx = np.asarray(idx, dtype=int)
+        P = self.W_all[idx].reshape(-1, self.W_all.shape[-1])
+        return epsilon_from_support(P, self.H[idx].max(axis=0), self.Z)
