@@ -63,6 +63,10 @@ def _handle(fn):
         except MemoryError:
             _err("out of memory")
             raise typer.Exit(1)
+        except OSError as e:  # e.g. an output folder that cannot be created
+            where = f"{e.filename}: " if e.filename else ""
+            _err(f"{where}{e.strerror or type(e).__name__}")
+            raise typer.Exit(1)
         except Exception as e:  # a bug: still one line, no traceback (GRASPDEBRIS_DEBUG=1 shows it)
             if os.environ.get("GRASPDEBRIS_DEBUG"):
                 raise

@@ -28,3 +28,7 @@ class SimulationError(GraspDebrisError):
 
 class UsageError(GraspDebrisError):
     """A command-line value is out of range (exit code 2)."""
+
+
+class OutputError(GraspDebrisError):
+    """An output file or folder cannot be written."""

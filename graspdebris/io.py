@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import FormationError
+from .errors import FormationError, OutputError
 
 PLAN_VERSION = 1
 
@@ -100,8 +100,13 @@ def atomic_output(path: str | Path):
     a plain open() would give (0666 & ~umask; mkstemp makes 0600) and is renamed onto
     ``path``. When it raises, nothing is left behind."""
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    if p.is_dir():
+        raise OutputError(f"{p}: is a directory, not an output file")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    except OSError as e:
+        raise OutputError(f"{p}: cannot write ({e.strerror or type(e).__name__})") from None
     os.close(fd)
     try:
         yield tmp
@@ -109,6 +114,12 @@ def atomic_output(path: str | Path):
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, p)
+    except OSError as e:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise OutputError(f"{p}: cannot write ({e.strerror or type(e).__name__})") from None
     except BaseException:
         try:
             os.unlink(tmp)
