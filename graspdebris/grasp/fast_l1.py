@@ -39,7 +39,7 @@ N_SEEDS = 8
 _DIR_SEED = 20240607
 
 
-def directions(q: int = N_DIRECTIONS, dim: int = DIM) -> np.ndarray:
+def directions(q: int = N_DIRECTIONS, dim: int = DIM, seed: int | None = None) -> np.ndarray:
     """Fixed unit directions (q, dim): +-axes, +-pairs of axes, then random (seeded)."""
     e = np.eye(dim)
     dirs = [e, -e]
@@ -49,7 +49,7 @@ def directions(q: int = N_DIRECTIONS, dim: int = DIM) -> np.ndarray:
                 for sj in (1.0, -1.0):
                     dirs.append(((si * e[i] + sj * e[j]) / np.sqrt(2.0))[None])
     Z = np.vstack(dirs)
-    rng = np.random.default_rng(_DIR_SEED)
+    rng = np.random.default_rng(_DIR_SEED if seed is None else seed)
     R = rng.normal(size=(max(q - len(Z), 0), dim))
     Z = np.vstack([Z, R / np.linalg.norm(R, axis=1, keepdims=True)])
     return Z[:q]

@@ -27,7 +27,7 @@ import numpy as np
 from ..config import OBJECTIVES
 from ..errors import ConfigError, UsageError
 from ..grasp.contacts import primitive_wrenches
-from ..grasp.fast_l1 import L1Evaluator
+from ..grasp.fast_l1 import L1Evaluator, directions
 from ..grasp.forces import max_stack_acceleration
 from ..grasp.metrics import (
     GWSFacets,
@@ -161,19 +161,8 @@ def burn_forces(debris, pos_body, nrm_body, cfg):
 
 
 def direction_set(q: int = SURROGATE_DIRECTIONS, dim: int = 6) -> np.ndarray:
-    """Fixed unit directions (q, dim): +-axes, +-pairs of axes, then random (seeded)."""
-    e = np.eye(dim)
-    dirs = [e, -e]
-    for i in range(dim):
-        for j in range(i + 1, dim):
-            for si in (1.0, -1.0):
-                for sj in (1.0, -1.0):
-                    dirs.append(((si * e[i] + sj * e[j]) / np.sqrt(2.0))[None])
-    Z = np.vstack(dirs)
-    rng = np.random.default_rng(_SURROGATE_SEED)
-    R = rng.normal(size=(max(q - len(Z), 0), dim))
-    Z = np.vstack([Z, R / np.linalg.norm(R, axis=1, keepdims=True)])
-    return Z[:q]
+    """Fixed unit directions (q, dim) of the surrogate (the fast L1 test's rule, own seed)."""
+    return directions(q, dim, seed=_SURROGATE_SEED)
 
 
 def _sqrtm(Q: np.ndarray) -> np.ndarray:
