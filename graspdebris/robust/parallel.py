@@ -18,6 +18,7 @@ from ..errors import UsageError
 from .runner import run_jobs
 
 TOP_VERSION = 1
+SIM_MODULES = ("graspdebris.sim.validate",)  # what a worker imports: preloaded before forking
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,8 @@ def validate_top(plan: dict, cfg, top: int, workers: int = 1, ray: str | None = 
 
         prepare_hulls(load_plan_debris(plan, cfg, mesh_path), cfg)  # workers then hit the hull cache
     jobs = [ValidateJob(plan, i, cfg.to_dict(), plan_path, mesh_path) for i in range(k)]
-    reports, backend = run_jobs(validate_job, jobs, workers=workers, ray=ray, on_result=on_result)
+    reports, backend = run_jobs(validate_job, jobs, workers=workers, ray=ray, on_result=on_result,
+                                preload=SIM_MODULES)
     return {"version": TOP_VERSION, "plan": plan_path, "results": reports, "backend": backend.to_json(),
             "wall_s": time.perf_counter() - t0}
 

@@ -1,7 +1,12 @@
 """Map a picklable function over jobs: in-process, on a local process pool, or on Ray.
 
-``run_jobs(fn, jobs, workers=N)`` uses a ``concurrent.futures.ProcessPoolExecutor`` with the
-``spawn`` start method (safe with MuJoCo's threads and on every OS); ``ray="auto"`` or
+``run_jobs(fn, jobs, workers=N)`` uses a ``concurrent.futures.ProcessPoolExecutor``. On Linux,
+when this process runs no other Python thread, workers are forked after the modules the jobs
+need (``preload``) are imported here: they start in milliseconds instead of each spending
+about 1.5 s importing MuJoCo, trimesh and scipy (a quarter of a 4-formation
+``validate --top`` on 2 cores). Elsewhere, or beside other threads (a progress bar, Ray,
+pytest-xdist: forking them is unsafe), workers are ``spawn``-ed. MuJoCo starts no threads
+of its own (measured: the thread count stays the same over a validation). ``ray="auto"`` or
 ``ray="HOST:6379"`` sends the same calls to a Ray cluster (optional extra
 ``graspdebris[cluster]``). Results come back in job order whatever the backend, so a seeded
 sweep gives the same results on one core, a pool or a cluster. ``fn`` must be a module-level
@@ -10,8 +15,11 @@ function (picklable) that raises only for bugs: a job's expected failures belong
 
 from __future__ import annotations
 
+import importlib
 import multiprocessing
 import os
+import sys
+import threading
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -64,18 +72,32 @@ def _call(fn: Callable, job: Any) -> Any:
     return fn(job)
 
 
+def pool_context(preload: Sequence[str] = ()):
+    """The multiprocessing context of the local pool: "fork" on Linux when this is the only
+    Python thread (``preload`` modules imported first, so the workers inherit them), else
+    "spawn" (each worker imports what it needs)."""
+    if sys.platform.startswith("linux") and threading.active_count() == 1:
+        for name in preload:
+            importlib.import_module(name)
+        if threading.active_count() == 1:  # an import may have started a thread
+            return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
+
+
 def run_jobs(
     fn: Callable[[Any], Any],
     jobs: Sequence[Any],
     workers: int = 1,
     ray: str | None = None,
     on_result: Callable[[int, Any], None] | None = None,
+    preload: Sequence[str] = (),
 ) -> tuple[list[Any], Backend]:
     """``[fn(job) for job in jobs]`` in parallel; returns (results in job order, Backend).
 
     workers : local processes (1 = in this process); ray : None, "auto" (an existing cluster
     this machine belongs to, else a new local Ray) or "HOST:PORT". on_result(i, result) is
-    called as each job finishes (any order): for progress bars.
+    called as each job finishes (any order): for progress bars. preload : modules the jobs
+    import (e.g. "graspdebris.sim.validate"), imported here before forking the workers.
     """
     if workers < 1:
         raise UsageError(f"--workers must be >= 1 (got {workers})")
@@ -92,7 +114,7 @@ def run_jobs(
         return out, Backend("serial", 1)
     n = min(workers, len(jobs))
     results: list[Any] = [None] * len(jobs)
-    ctx = multiprocessing.get_context("spawn")
+    ctx = pool_context(preload)
     try:
         with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as ex:
             with _single_threaded_children():

@@ -23,7 +23,7 @@ from ..errors import PlanningError, UsageError
 from .perturb import ErrorSample, apply_errors
 from .runner import Backend, run_jobs
 from .stats import roc_auc, spearman, wilson_interval
-from .sweep import SweepJob, make_jobs, prepare_hulls, run_job
+from .sweep import SIM_MODULES, SweepJob, make_jobs, prepare_hulls, run_job
 
 STUDY_VERSION = 1
 
@@ -230,7 +230,8 @@ def run_study(plan: dict, cfg, runs: int, seed: int = 0, workers: int = 1, ray: 
         jobs.append(SweepJob(-1, case.plan, k, case.config, None, s.factors(), s.to_json(), validator, ship))
     for k in range(nf):
         jobs += make_jobs(plan, k, cfg, debris, runs, _formation_seed(seed, k), validator, ship_mesh=ray is not None)
-    results, backend = run_jobs(run_job, jobs, workers=workers, ray=ray, on_result=on_result)
+    results, backend = run_jobs(run_job, jobs, workers=workers, ray=ray, on_result=on_result,
+                                preload=() if validator else SIM_MODULES)
     nominal, sweeps = results[:nf], [results[nf + k * runs: nf + (k + 1) * runs] for k in range(nf)]
     forms = []
     for k, f in enumerate(plan["formations"]):

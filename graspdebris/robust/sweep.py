@@ -23,6 +23,7 @@ from .runner import Backend, run_jobs
 from .stats import FactorRow, factor_table, wilson_interval
 
 SWEEP_VERSION = 1
+SIM_MODULES = ("graspdebris.sim.validate", "graspdebris.robust.truth")  # preloaded before forking
 
 # keyword -> failure kind, first match wins (the validation's failure strings name the criterion)
 _KINDS = (
@@ -272,7 +273,8 @@ def run_sweep(
         prepare_hulls(debris, cfg)
     jobs = make_jobs(plan, index, cfg, debris, runs, seed, validator, ship_mesh=ray is not None,
                      plan_path=plan_path or "")
-    results, backend = run_jobs(run_job, jobs, workers=workers, ray=ray, on_result=on_result)
+    results, backend = run_jobs(run_job, jobs, workers=workers, ray=ray, on_result=on_result,
+                                preload=() if validator else SIM_MODULES)
     return summarise(plan_path or str(plan.get("mesh", "")), index, runs, seed, cfg, backend, results,
                      time.perf_counter() - t0)
 

@@ -10,8 +10,9 @@ Phases (DESIGN.md section 7): approach, squeeze, burn 1, coast, squeeze 2, burn 
   when they carry more than 1% less), ramped over 2 s, with a small
   dv-tracking correction; dv = contact impulse on the debris / its mass along +y (the sum of
   ``qfrc_constraint`` on the debris' translational dofs, every physics step). With
-  ``burn_window`` > 0 the first seconds are simulated and slip, rotation, dv and propellant are
-  extrapolated linearly from the settled part of the window (use >= 20 s: the ramp must settle).
+  ``burn_window`` > 0 the first seconds are simulated and slip, rotation and propellant are
+  extrapolated linearly from the settled part of the window (use >= 20 s: the ramp must settle);
+  dv by flying the dv loop on to the burn's end with the stack's response measured in the window.
 * Coast: ``coast_window`` s simulated at ``coast_preload``; the rest of the Hohmann transfer is
   analytic (formation held rigid); propellant = the simulated rate over the whole coast.
 * Disturbance tests: a constant external force (torque) on the debris; the formation tries to
@@ -59,6 +60,10 @@ class ValidateOptions:
     use_cache: bool = True
     disturbance: bool = True
     coast_and_burn2: bool = True
+    # callable(scene, debris, cfg, gains, log) -> FormationSim (default FormationSim itself): a
+    # simulation whose physics differs from the model the controller believes (a sweep's
+    # sampled truth, graspdebris.robust.truth.TruthSim); picklable
+    sim_factory: object = None
 
 
 @dataclass(frozen=True)
@@ -206,6 +211,37 @@ def _linear_rate(t, y) -> float:
     return max(float(np.polyfit(t, y, 1)[0]), 0.0)
 
 
+def _dv_flown_on(times, dv, dv_end: float, a: float, t_r: float, T: float, W: float) -> float | None:
+    """dv (m/s) at the end of a T s burn of which the first W s were simulated: the burn's dv
+    loop (``_ramp``) flown on to T, the stack answering the command with the gain g measured over
+    the settled window (g = dv gained / commanded dv gained there; 1 when the model is exact).
+    Extrapolating the window's mean acceleration instead carries the loop's catch-up after the
+    ramp (up to 5% of a, decaying over 1/k_dv = 10 s) over the whole burn: +1.2-1.7% on 100 s
+    sweep burns from a 20 s window where the full burns were within 0.4%.
+
+    times, dv : (k,) control tick times (s, burn clock) and measured dv along the burn axis
+    there (m/s); dv_end : measured dv at W. None when the window has no settled part.
+    """
+    times, dv = np.asarray(times, float), np.asarray(dv, float)
+    f = _ramp(a, t_r, T)
+    steady = times >= t_r
+    if np.sum(steady) < 2 or W >= T:
+        return None
+    ts, ds = times[steady], dv[steady]
+    cmd = np.array([f(t, d * BURN_AXIS) @ BURN_AXIS for t, d in zip(ts, ds)])  # held over each tick
+    commanded = float(cmd[:-1] @ np.diff(ts) + cmd[-1] * max(W - ts[-1], 0.0))
+    if commanded <= 0.0:
+        return None
+    g = (dv_end - ds[0]) / commanded
+    h = max(0.1, (T - W) / 20000.0)  # s; the loop's time constant is 10 s
+    t, d = W, float(dv_end)
+    while t < T:
+        step = min(h, T - t)
+        d += g * float(f(t, d * BURN_AXIS) @ BURN_AXIS) * step
+        t += step
+    return d
+
+
 def _burn_result(name, ps: PhaseStats, dv_target, a, T_tot, t_r, W, sim: FormationSim, isp) -> BurnResult:
     times = np.asarray(ps.times)
     slip = np.asarray(ps.slip)  # (k, n)
@@ -227,7 +263,8 @@ def _burn_result(name, ps: PhaseStats, dv_target, a, T_tot, t_r, W, sim: Formati
         else:
             a_meas, rate_thr = a, thr / max(W, 1e-9)
         remaining = max(T_tot - W - 0.5 * t_r, 0.0)
-        dv_ach = dv_sim + a_meas * remaining
+        dv_loop = _dv_flown_on(times, (imp - imp[0]) @ BURN_AXIS / sim.M, dv_sim, a, t_r, T_tot, W)
+        dv_ach = dv_sim + a_meas * remaining if dv_loop is None else dv_loop
         rates = np.array([_linear_rate(times[late], slip[late, i]) for i in range(slip.shape[1])])
         final = slip[-1] + rates * (T_tot - W)
         per_max = np.maximum(slip.max(axis=0), final)
@@ -306,7 +343,7 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
         exported = tuple(str(p) for p in export_scene(opt.export_scene, deb, prep.hulls, prep.layout, cfg))
     scene = compile_scene(deb, prep.hulls, prep.layout, cfg)
     log = LogBuffer(PHASES) if opt.record else None
-    sim = FormationSim(scene, deb, cfg, Gains(), log)
+    sim = (opt.sim_factory or FormationSim)(scene, deb, cfg, Gains(), log)
     n = len(prep.planned_b)
     mu, edges = float(cfg["grasp"]["friction"]), int(cfg["grasp"]["cone_edges"])
     margin, fmin = float(v["friction_margin"]), float(v["min_normal_force"])
