@@ -10,6 +10,7 @@ accumulator; the burn's dv is that impulse over the debris mass, along the burn 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -17,7 +18,8 @@ import numpy as np
 
 from ..geometry.frames import rotation_angle_deg
 from ..orbit import cw_acceleration
-from .control import Allocator, Gains, cross, agent_torques, debris_torque_cmd, hold_force, saturate, smooth_path
+from .control import (Allocator, Gains, agent_torques, cross, debris_torque_cmd, hold_force, saturate_norm,
+                      smooth_path)
 from .scene import Scene
 from .simlog import LogBuffer
 
@@ -31,6 +33,9 @@ APPROACH_SETTLE = 1.0  # s the approach goes on after the last touch-down (damps
 APPROACH_GAP = 0.01  # m: the approach hovers this far out, then creeps in
 OBSERVER_TAU = 0.1  # s, time constant of the external-force observer (disturbance tests)
 THRUST_HEADROOM = 0.9  # the allocation keeps each agent within this fraction of its max thrust
+
+
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 
 class Unstable(Exception):
@@ -112,6 +117,19 @@ class FormationSim:
         self.body_mass = self.m.body_mass.copy()
         self.bodies = np.concatenate([[scene.debris_body], scene.agent_bodies])
         self._bm = self.body_mass[self.bodies][:, None]
+        # debris and agents in one gather: qvel[_dof6] is (n + 1, 6) (linear world, angular local)
+        self._dof6 = np.concatenate([[dd], scene.agent_dof])[:, None] + np.arange(6)
+        b = self.bodies
+        # contiguous bodies (the scene adds them in this order): slices, not gathers, for xfrc
+        self._bsel = slice(int(b[0]), int(b[0]) + len(b)) if np.array_equal(b, b[0] + np.arange(len(b))) else b
+        self._po = float(scene.layout.pad_offset)
+        # CW pseudo-acceleration (orbit.cw_acceleration) as two constant maps: pos @ _cw_p + vel @ _cw_v
+        nm = self.nmot
+        self._cw_p = np.array([[3 * nm * nm, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, -nm * nm]])
+        self._cw_v = np.array([[0.0, -2 * nm, 0.0], [2 * nm, 0.0, 0.0], [0.0, 0.0, 0.0]])
+        self._qacc_lin = self.d.qacc[dd : dd + 3]  # view
+        self._warn = self.d.warning.number  # view, (mjNWARNING,)
+        self._xf_buf = np.zeros((self.n + 1, 6))
         self.dist_wrench = np.zeros(6)  # external disturbance on the debris (world)
         self.last_thrust = np.zeros((self.n, 3))
         self.last_force = np.zeros((self.n, 3))
@@ -124,26 +142,37 @@ class FormationSim:
 
     # --- state ------------------------------------------------------------------------
     def state(self) -> dict:
-        s = self.s
-        db = s.debris_body
-        xm = self._xmat
-        R_d = xm[db].reshape(3, 3).copy()
-        p_d = self._xpos[db].copy()
-        qv = self._qvel
-        dd = s.debris_dof
-        v_d = qv[dd : dd + 3].copy()
-        w_d = R_d @ qv[dd + 3 : dd + 6]
-        p_a = self._xpos[s.agent_bodies]
-        R_a = xm[s.agent_bodies].reshape(-1, 3, 3)
-        v_a = qv[self.vi]
-        w_a = np.einsum("nij,nj->ni", R_a, qv[self.wi])
-        arm = R_a[:, :, 2] * s.layout.pad_offset
+        """Debris and agents now (copies): R_d (3, 3), p_d, v_d, w_d (3,) world; p_a, v_a, w_a (n, 3);
+        R_a (n, 3, 3); pad centres c (n, 3) world and pad_b (n, 3) debris frame; vrel (n, 3) pad
+        velocity relative to the debris point under it; X (n + 1, 3) positions and V (n + 1, 6)
+        qvel rows of [debris, agents...]."""
+        X = self._xpos[self.bodies]
+        Rm = self._xmat[self.bodies].reshape(-1, 3, 3)
+        V = self._qvel[self._dof6]
+        R_d, p_d, v_d = Rm[0], X[0], V[0, :3]
+        R_a, p_a, v_a = Rm[1:], X[1:], V[1:, :3]
+        w_d = R_d @ V[0, 3:]  # angular velocities, world
+        w_a = np.einsum("nij,nj->ni", R_a, V[1:, 3:])
+        arm = R_a[:, :, 2] * self._po
         c = p_a + arm
         rel = c - p_d
-        pad_b = rel @ R_d
-        vrel = v_a + cross(w_a, arm) - v_d - cross(w_d[None], rel)
+        vrel = v_a + cross(w_a, arm) - v_d - cross(w_d, rel)
         return {"R_d": R_d, "p_d": p_d, "v_d": v_d, "w_d": w_d, "p_a": p_a, "R_a": R_a, "v_a": v_a, "w_a": w_a,
-                "c": c, "pad_b": pad_b, "vrel": vrel}
+                "c": c, "pad_b": rel @ R_d, "vrel": vrel, "X": X, "V": V}
+
+    def _presence(self, present: np.ndarray) -> float:
+        """Fill ``present`` (n,) bool: the pad has a MuJoCo contact; -> the smallest contact
+        distance of any pad (inf: none). ``contacts()`` without the per-agent points."""
+        present[:] = False
+        nc = self.d.ncon
+        if nc == 0:
+            return np.inf
+        con = self.d.contact
+        agent = self.geom2agent[con.geom[:nc]].max(axis=1)
+        ok = agent >= 0
+        present[agent[ok]] = True
+        cd = con.dist[:nc][ok]
+        return float(cd.min()) if len(cd) else np.inf
 
     def contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """present (n,) bool, min distance (n,) m, contact point (n, 3) world, outward normal (n, 3)."""
@@ -207,20 +236,29 @@ class FormationSim:
         return out
 
     # --- control ----------------------------------------------------------------------
+    def _cw(self, st: dict) -> np.ndarray:
+        """(n + 1, 3) CW pseudo-accelerations of [debris, agents...] (centres of mass; the scene puts
+        every body's frame at its centre of mass, so xpos is xipos)."""
+        acc = st.get("cw")
+        if acc is None:
+            if "V" in st:
+                acc = st["X"] @ self._cw_p + st["V"][:, :3] @ self._cw_v
+            else:  # a state dict made elsewhere
+                vel = np.concatenate([st["v_d"][None], st["v_a"]])
+                acc = cw_acceleration(self._xipos[self.bodies], vel, self.nmot)
+            st["cw"] = acc
+        return acc
+
     def _apply(self, st: dict, thrust: np.ndarray, torques: np.ndarray) -> None:
-        s = self.s
-        pos = self._xipos[self.bodies]
-        vel = self._vel_buf
-        vel[0] = st["v_d"]
-        vel[1:] = st["v_a"]
-        acc = cw_acceleration(pos, vel, self.nmot)
+        acc = self._cw(st)
         self._cw_debris = acc[0]
-        cw = acc * self._bm
-        xf = self._xfrc
-        xf[s.debris_body, :3] = cw[0] + self.dist_wrench[:3]
-        xf[s.debris_body, 3:] = self.dist_wrench[3:]
-        xf[s.agent_bodies, :3] = cw[1:] + thrust
-        xf[s.agent_bodies, 3:] = torques
+        buf = self._xf_buf
+        np.multiply(acc, self._bm, out=buf[:, :3])
+        buf[0, :3] += self.dist_wrench[:3]
+        buf[0, 3:] = self.dist_wrench[3:]
+        buf[1:, :3] += thrust
+        buf[1:, 3:] = torques
+        self._xfrc[self._bsel] = buf
 
     def _approach_cmd(self, st, t_phase: float, T_app: float, standoff: float, f_touch: float):
         """Fly in along the normal: a smooth path to a hover gap (0.6 T_app), then a slow creep
@@ -279,7 +317,7 @@ class FormationSim:
         # the mass, no lag) plus the low-passed measured residual (contact micro-vibrations are no
         # acceleration to follow: 150 kg x 1 mm/s^2 of noise is 0.15 N on a lightly pressed pad)
         alpha = self.K * self.dt / (OBSERVER_TAU + self.K * self.dt)
-        a_raw = self.d.qacc[dd : dd + 3] - self._cw_debris
+        a_raw = self._qacc_lin - self._cw_debris
         self._a_res += alpha * (a_raw - self.last_force.sum(axis=0) / self.M - self._a_res)
         F_w = self.M * a_w
         if pos_ref is not None:
@@ -340,21 +378,30 @@ class FormationSim:
             self.hold_b = self.state()["pad_b"]
         settle_until = None
         log_t0 = self.steps * self.dt
+        hold_mode = mode not in ("drift", "approach")
+        all_touched = bool(self.touched.all())  # fixed outside the approach
+        lever_len = self._po + self.pad_r
+        present = np.zeros(self.n, bool)
+        m, d, K = self.m, self.d, self.K
+        qc, imp = self._qc, self.impulse
+        step = mujoco.mj_step
+        ma = self.ma
         for k in range(ticks):
             tp = self.t - t_start
             st = self.state()
-            present, dist, cpos, cnrm = self.contacts()
             if mode == "drift":  # no thrust, no torques: free motion under the CW field only
                 T, tq = np.zeros((self.n, 3)), np.zeros((self.n, 3))
                 self._apply(st, T, tq)
                 ps.times.append(tp)
                 ps.ticks += 1
-                for _ in range(self.K):
-                    mujoco.mj_step(self.m, self.d)
-                self.steps += self.K
+                for _ in range(K):
+                    step(m, d)
+                self.steps += K
                 self.t += tick_dt
                 continue
             if mode == "approach":
+                present, dist, cpos, cnrm = self.contacts()
+                dmin = float(dist.min())  # inf where no pad touches
                 new = present & ~self.touched
                 if np.any(new):
                     self.touched |= new
@@ -369,34 +416,40 @@ class FormationSim:
                 T = self._approach_cmd(st, tp, *approach)
                 ok = True
             else:
-                self._cw_debris = cw_acceleration(st["p_d"], st["v_d"], self.nmot)
-                a_w = accel(tp, (self.impulse - imp0) * self.dt / self.M) if accel is not None else zero3
+                dmin = self._presence(present)
+                self._cw_debris = self._cw(st)[0]
+                a_w = accel(tp, (imp - imp0) * self.dt / self.M) if accel is not None else zero3
                 fm = f_min(tp) if callable(f_min) else f_min
                 T, ok = self._hold_cmd(st, a_w, fm, R_ref, pos_ref, observer)
                 a_stack_ff = self.last_a_stack
-            T, clipped = saturate(T, self.tmax)
-            tq = agent_torques(st["R_a"], st["w_a"], st["R_d"], st["w_d"], self.Q, self.Ia, self.g)
-            if mode != "approach" or np.any(self.touched):
+            T, clipped, t_norm = saturate_norm(T, self.tmax)
+            R_a = st["R_a"]
+            tq = agent_torques(R_a, st["w_a"], st["R_d"], st["w_d"], self.Q, self.Ia, self.g)
+            if hold_mode or np.any(self.touched):
                 # feedforward: cancel the torque of the pad's contact reaction about the agent's centre
-                lever = st["R_a"][:, :, 2] * (self.s.layout.pad_offset + self.pad_r)
-                f_c = T - self.ma * (a_stack_ff if mode != "approach" else zero3)
-                tq = tq + np.where(self.touched[:, None], cross(lever, f_c), 0.0)
+                f_c = T - ma * a_stack_ff if hold_mode else T
+                ff = cross(R_a[:, :, 2] * lever_len, f_c)
+                tq = tq + (ff if hold_mode and all_touched else np.where(self.touched[:, None], ff, 0.0))
             self._apply(st, T, tq)
             self.last_thrust = T
             # measurements (state at the start of the tick)
-            slip = np.linalg.norm(st["pad_b"] - self.hold_b, axis=1)
-            if mode == "approach":
+            off = st["pad_b"] - self.hold_b  # pad vs its hold point, debris frame
+            slip = np.sqrt(np.einsum("nd,nd->n", off, off))
+            if not hold_mode:
                 slip = np.nan_to_num(slip)
             ps.slip.append(slip)
             ps.times.append(tp)
             c_rot = 0.5 * (float(np.einsum("ij,ij->", st["R_d"], R_ref)) - 1.0)  # cos of the angle
-            ps.rotation.append(float(np.degrees(np.arccos(min(1.0, max(-1.0, c_rot))))))
+            rot = math.degrees(math.acos(min(1.0, max(-1.0, c_rot))))
+            ps.rotation.append(rot)
             if observer:  # debris vs the formation: the pads' fit, and the attitude the formation holds
-                ps.formation_rotation.append(max(_kabsch_deg(self.hold_b, st["pad_b"]), ps.rotation[-1]))
-            ps.impulse_series.append(self.impulse.copy())
+                ps.formation_rotation.append(max(_kabsch_deg(self.hold_b, st["pad_b"]), rot))
+            ps.impulse_series.append(imp.copy())
             ps.thrust_impulse_series.append(ps.thrust_impulse.copy())
             w_d = st["w_d"]
-            ps.max_rate = max(ps.max_rate, float(np.sqrt(w_d @ w_d)))
+            rate = math.sqrt(float(w_d @ w_d))
+            if rate > ps.max_rate:
+                ps.max_rate = rate
             ps.infeasible.append(not ok)
             if not ok:
                 ps.alloc_infeasible += 1
@@ -404,28 +457,29 @@ class FormationSim:
                 ps.clipped += clipped
                 # a contact flickering at sub-micron separations is not lost: the pad must also be
                 # PRESENCE_TOL out from its hold point along the normal
-                out = np.einsum("nd,nd->n", st["pad_b"] - self.hold_b, self.normal_b)
-                near = present | (out <= PRESENCE_TOL)
-                absent = np.where(near, 0, absent + 1)
-                newly = (absent >= loss_ticks) & ~lost_flag
-                for i in np.where(newly)[0]:
-                    ps.lost.append((round(tp - (loss_ticks - 1) * tick_dt, 4), int(i)))
-                lost_flag |= newly
-            dmin = float(dist.min())  # inf where no pad touches
+                absent += 1
+                absent[present | (np.einsum("nd,nd->n", off, self.normal_b) <= PRESENCE_TOL)] = 0
+                if absent.max() >= loss_ticks:
+                    newly = (absent >= loss_ticks) & ~lost_flag
+                    for i in np.where(newly)[0]:
+                        ps.lost.append((round(tp - (loss_ticks - 1) * tick_dt, 4), int(i)))
+                    lost_flag |= newly
             if dmin < 0.0:
                 ps.max_penetration = max(ps.max_penetration, -dmin)
-            self._check(min(dmin, 0.0))
-            if self.log is not None and (self.steps // self.K) % self.log_every == 0:
+            # _check(min(dmin, 0)), inline: non-finite state, MuJoCo's bad-acceleration reset, runaway
+            if not (math.isfinite(d.qpos.sum() + d.qvel.sum()) and self._warn[_BADQACC] == 0
+                    and -dmin <= 0.5 * self.pad_r):
+                self._check(min(dmin, 0.0))
+            if self.log is not None and (self.steps // K) % self.log_every == 0:
                 # log time = all simulated time so far (each disturbance test restarts the sim clock)
                 self.log.add(self.steps * self.dt, name, st, T, self.contact_forces(), slip,
-                             self.impulse * self.dt / self.M, self.tmax)
-            ps.thrust_impulse += np.linalg.norm(T, axis=1) * tick_dt
+                             imp * self.dt / self.M, self.tmax)
+            ps.thrust_impulse += t_norm * tick_dt
             ps.ticks += 1
-            qc, imp = self._qc, self.impulse
-            for _ in range(self.K):
-                mujoco.mj_step(self.m, self.d)
+            for _ in range(K):
+                step(m, d)
                 imp += qc
-            self.steps += self.K
+            self.steps += K
             self.t += tick_dt
         ps.t1 = self.t
         if self.log is not None:
