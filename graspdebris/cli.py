@@ -400,6 +400,7 @@ def sweep(
     record: Optional[Path] = typer.Option(None, "--record", help="Write a Rerun recording of the sweep (.rrd)."),
     plot: Optional[Path] = typer.Option(None, "--plot", help="Write a PNG (needs matplotlib: pip install graspdebris with the plots extra)."),
     json_out: bool = typer.Option(False, "--json", help="Print the report as JSON on stdout."),
+    mesh: Optional[Path] = typer.Option(None, "--mesh", help="The plan's mesh moved here (sha256 must match)."),
 ):
     """Validate one formation many times under sampled errors: success rate, what breaks it."""
     from .io import dumps, load_plan, write_json
@@ -418,12 +419,13 @@ def sweep(
     cfg = sweep_config(data, config)
     from .sim.validate import check_formation
 
-    check_formation(data, index, cfg)  # a broken plan fails here, once, not in every run
+    mesh_path = str(mesh) if mesh else None
+    check_formation(data, index, cfg, mesh_path)  # a broken plan fails here, once, not in every run
     total = int(cfg["sweep"]["runs"] if runs is None else runs)
     on_result, bar = _progress(total, "sweep", json_out)
     with bar:
         res = run_sweep(data, index, cfg, runs=runs, seed=seed, workers=n_workers, ray=ray,
-                        plan_path=str(plan), on_result=on_result)
+                        plan_path=str(plan), on_result=on_result, mesh_path=mesh_path)
     report = res.to_json()
     if output is not None:
         write_json(output, report)

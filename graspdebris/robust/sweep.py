@@ -256,10 +256,12 @@ def run_sweep(
     plan_path: str | None = None,
     on_result: Callable[[int, dict], None] | None = None,
     validator: Callable | None = None,
+    mesh_path: str | None = None,
 ) -> SweepResult:
     """Run the sweep. cfg : sweep_config(plan, ...); runs, seed default to ``[sweep]``.
 
     validator : a module-level function SweepJob -> report dict (default: MuJoCo validation).
+    mesh_path : the plan's mesh moved here (MeshError when missing or its sha256 differs).
     """
     runs = int(cfg["sweep"]["runs"] if runs is None else runs)
     seed = int(cfg["sweep"]["seed"] if seed is None else seed)
@@ -268,7 +270,13 @@ def run_sweep(
     if seed < 0:
         raise UsageError(f"--seed must be >= 0 (got {seed})")
     t0 = time.perf_counter()
-    debris = load_plan_debris(plan, cfg)
+    if mesh_path is not None:
+        from ..sim.validate import load_plan_debris as load_checked  # noqa: PLC0415
+
+        debris = load_checked(plan, cfg, mesh_path)  # the same check as validate --mesh
+        plan = {**plan, "mesh": str(mesh_path)}
+    else:
+        debris = load_plan_debris(plan, cfg)
     if validator is None:
         prepare_hulls(debris, cfg)
     jobs = make_jobs(plan, index, cfg, debris, runs, seed, validator, ship_mesh=ray is not None,

@@ -235,9 +235,11 @@ def _dv_flown_on(times, dv, dv_end: float, a: float, t_r: float, T: float, W: fl
     g = (dv_end - ds[0]) / commanded
     h = max(0.1, (T - W) / 20000.0)  # s; the loop's time constant is 10 s
     t, d = W, float(dv_end)
-    while t < T:
+    e = BURN_AXIS
+    while t < T:  # midpoint steps (a left sum would miss a h/2 of dv in the ramp-down)
         step = min(h, T - t)
-        d += g * float(f(t, d * BURN_AXIS) @ BURN_AXIS) * step
+        mid = d + 0.5 * step * g * float(f(t, d * e) @ e)
+        d += g * float(f(t + 0.5 * step, mid * e) @ e) * step
         t += step
     return d
 
