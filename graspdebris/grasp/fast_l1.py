@@ -36,6 +36,7 @@ from .gws import CLOSURE_TOL, DIM, hull_distance, l1_hull
 
 N_DIRECTIONS = 2048
 N_SEEDS = 8
+N_CRITICAL = 8  # nearest-facet normals kept by L1Evaluator.last_directions
 _DIR_SEED = 20240607
 
 
@@ -105,7 +106,7 @@ def _hull(points: np.ndarray):
     return None
 
 
-def _expand(P: np.ndarray, seeds: np.ndarray) -> float | None:
+def _expand(P: np.ndarray, seeds: np.ndarray, out: list | None = None) -> float | None:
     """Exact distance from the origin to the boundary of conv(P) (P (p, d), seeds (s, d)
     unit directions), or None when qhull fails (the caller falls back to epsilon_l1).
 
@@ -113,7 +114,9 @@ def _expand(P: np.ndarray, seeds: np.ndarray) -> float | None:
     factor in [1 - 1e-10, 1] per row: inside conv(P) once the origin is, general position
     for qhull) gives the lower bound (its nearest facet), every support value h(u) an upper
     bound; the facets below the upper bound are queried (all at once, one matrix product),
-    their support points beyond them added, until the nearest facet is tight."""
+    their support points beyond them added, until the nearest facet is tight. ``out``: a
+    list that gets the unit normals (<= N_CRITICAL, 6) of the final inner hull's nearest
+    facets (warm directions for support-function upper bounds of nearby formations)."""
     p, dim = P.shape
     scale = float(np.abs(P).max())
     tol = 1e-14 * max(scale, 1e-300)
@@ -141,6 +144,8 @@ def _expand(P: np.ndarray, seeds: np.ndarray) -> float | None:
         slack = 4.0 * _SHRINK * abs(upper) + tol
         if lower >= upper - slack:
             cand = off <= upper * (1.0 + 1e-9) + tol
+            if out is not None:
+                out.append(eq[np.argsort(off, kind="stable")[:N_CRITICAL], :-1])
             return min(upper, _refit(P, rows[hull.simplices[cand]]))
         cand = np.flatnonzero(off < upper - slack)
         cand = cand[np.argsort(off[cand], kind="stable")]
@@ -161,14 +166,15 @@ def _expand(P: np.ndarray, seeds: np.ndarray) -> float | None:
     return None
 
 
-def epsilon_from_support(P: np.ndarray, hz: np.ndarray, Z: np.ndarray) -> float:
-    """Exact L1 epsilon of the wrench set P (p, 6), given its support hz (q,) along Z (q, 6)."""
+def epsilon_from_support(P: np.ndarray, hz: np.ndarray, Z: np.ndarray, out: list | None = None) -> float:
+    """Exact L1 epsilon of the wrench set P (p, 6), given its support hz (q,) along Z (q, 6).
+    ``out``: see ``_expand`` (gets the nearest-facet normals when the value is positive)."""
     if _degenerate(P):
         return 0.0
     if float(hz.min()) <= 0.0:
         return 0.0
     seeds = Z[np.argsort(hz, kind="stable")[:N_SEEDS]]
-    v = _expand(P, seeds) if len(P) <= len(_SHRINK_FACTORS) else None
+    v = _expand(P, seeds, out) if len(P) <= len(_SHRINK_FACTORS) else None
     if v is None:  # qhull failed on a subset: the one-qhull path
         return hull_distance(l1_hull(P[None]))
     return v if v > CLOSURE_TOL else 0.0
@@ -215,14 +221,20 @@ class L1Evaluator:
 
     W_all : (f, k, 6) primitive wrenches of every candidate. ``__call__(idx)`` with idx :
     (n,) candidate indices -> ``fast_epsilon_l1(W_all[idx])``, the same bits.
+    ``last_directions``: (m, 6) unit normals of the nearest facets of the last formation's
+    L1 GWS (None unless it was force closure): where its epsilon is decided.
     """
 
     def __init__(self, W_all: np.ndarray):
         self.W_all = np.ascontiguousarray(W_all, dtype=float)
         self.Z = _directions_cached(self.W_all.shape[-1])
         self.H = support_table(self.W_all, self.Z)  # (f, q)
+        self.last_directions: np.ndarray | None = None
 
     def __call__(self, idx) -> float:
         idx = np.asarray(idx, dtype=int)
         P = self.W_all[idx].reshape(-1, self.W_all.shape[-1])
-        return epsilon_from_support(P, self.H[idx].max(axis=0), self.Z)
+        out: list = []
+        v = epsilon_from_support(P, self.H[idx].max(axis=0), self.Z, out)
+        self.last_directions = out[0] if (out and v > 0.0) else None
+        return v

@@ -105,6 +105,7 @@ class ExactObjective:
 
     def __init__(self, debris, cfg, objective: str, cands, W_all: np.ndarray):
         self.weights = objective_weights(objective, cfg)
+        self.objective = objective
         self.cfg = cfg
         self.debris = debris
         self.cands = cands
@@ -112,6 +113,21 @@ class ExactObjective:
         self.task = debris_task(cfg["task"])
         self.count = 0
         self._l1 = L1Evaluator(W_all)
+        self._bound = None
+
+    @property
+    def bound(self) -> "SupportBound":
+        """The certified upper bound of this objective (``SupportBound``), built on first use:
+        no descent for epsilon_l1 alone (the exact L1 epsilon costs about as much as one)."""
+        if self._bound is None:
+            steps = L1_BOUND_STEPS if set(self.weights) == {"epsilon_l1"} else BOUND_STEPS
+            self._bound = SupportBound(self.W_all, self.objective, self.cfg, steps)
+        return self._bound
+
+    @property
+    def last_directions(self) -> np.ndarray | None:
+        """(m, 6) nearest-facet normals of the last evaluated formation's L1 GWS (or None)."""
+        return self._l1.last_directions
 
     def _component(self, name: str, W: np.ndarray, idx: np.ndarray) -> float:
         t = self.task
@@ -151,6 +167,125 @@ class ExactObjective:
         return bool(closure), float(val)
 
 
+BOUND_STARTS = 6  # descent starts of an upper bound: the support table's smallest directions
+BOUND_STEPS = 30  # projected subgradient steps (about 1-2 ms for 4 x 8 wrenches)
+L1_BOUND_STEPS = 10  # epsilon_l1 alone: the exact value costs about as much as a long descent
+CRITICAL_STARTS = 24  # starts (and 2 x the steps) of the descent on a formation moves are compared with
+_BOUND_INFLATE = 1e-8  # relative margin on R: the exact values carry ~4e-10 relative error
+
+
+class SupportBound:
+    """Cheap certified upper bounds of the exact objective (the planner's pruning test).
+
+    For the ball objectives (epsilon_l1, epsilon_linf, task) the exact value comes from R,
+    the distance from c0 to the boundary of the GWS mapped by y -> S (y - c0) (S = I, c0 = 0
+    for epsilon): R = min over unit u of g(u) = h(S u) - u . S c0, h the support function
+    of the GWS (L1: max over the formation's wrenches; Linf: sum over contacts of
+    max(0, max over the contact's wrenches)). g at ANY unit u bounds R from above: the
+    bound is the smallest g over the candidates' support table (2048 directions), the warm
+    directions given (where a neighbouring formation's value is decided) and, with
+    ``steps`` > 0, a projected subgradient descent of g on the sphere from the best of
+    them (``BOUND_STEPS``: about 1-2 ms, typically within 3-15% of the exact Linf value,
+    which costs 10-100 ms). beta = sqrt(R^2 - a'Q^-1 a / 4) is increasing in R; weighted
+    sums add the terms' bounds. ``available`` is False when a term has no such bound
+    (disturbance, acceleration): ``__call__`` then returns inf.
+
+    ``__call__(idx, warm)`` with idx : (n,) candidate indices, warm : list (one per term)
+    of (m, 6) unit directions or None -> float >= the exact value.
+    """
+
+    def __init__(self, W_all: np.ndarray, objective: str, cfg, steps: int = BOUND_STEPS, Z: np.ndarray | None = None):
+        self.weights = objective_weights(objective, cfg)
+        self.available = set(self.weights) <= {"epsilon_l1", "epsilon_linf", "task"}
+        self.steps = int(steps)
+        task = debris_task(cfg["task"])
+        self.Z = direction_set() if Z is None else Z
+        self.terms = []  # (weight, gws, WS_all (f, k, 6), s (6,), A, table (f, q), Z . s (q,))
+        self.count = 0
+        if not self.available:
+            return
+        for name, w in self.weights.items():
+            if name == "task":
+                S = _sqrtm(task.Q)
+                c0 = -np.linalg.solve(task.Q, task.a) / 2.0
+                A = float(task.a @ np.linalg.solve(task.Q, task.a)) / 4.0
+                gws = task.gws
+            else:
+                S, c0, A = np.eye(6), np.zeros(6), 0.0
+                gws = "l1" if name == "epsilon_l1" else "linf"
+            WS = np.ascontiguousarray(W_all @ S.T)  # S symmetric: (S u) . w = u . (S w)
+            T = np.einsum("fkd,qd->fqk", WS, self.Z).max(axis=2)
+            if gws == "linf":
+                T = np.maximum(T, 0.0)
+            s = S @ c0
+            self.terms.append((w, gws, WS, s, A, T, self.Z @ s))
+
+    @staticmethod
+    def _g(WS: np.ndarray, s: np.ndarray, gws: str, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """g(u) = h_WS(u) - u . s and a subgradient, for unit rows U (q, 6) -> (q,), (q, 6)."""
+        n, k, dim = WS.shape
+        D = (WS.reshape(-1, dim) @ U.T).reshape(n, k, len(U))  # (n, k, q)
+        j = D.argmax(axis=1)  # (n, q)
+        best = np.take_along_axis(D, j[:, None, :], axis=1)[:, 0, :]  # (n, q)
+        chosen = WS[np.arange(n)[:, None], j]  # (n, q, 6)
+        if gws == "l1":
+            c = best.argmax(axis=0)
+            q = np.arange(len(U))
+            return best[c, q] - U @ s, chosen[c, q] - s
+        act = best > 0.0
+        return (best * act).sum(axis=0) - U @ s, (chosen * act[..., None]).sum(axis=0) - s
+
+    def _descend(self, t: int, idx: np.ndarray, warm, starts: int, steps: int) -> tuple[float, np.ndarray]:
+        """(smallest g found, the directions (<= 8, 6) with the smallest g, best first)."""
+        w, gws, WS_all, s, A, T, Zs = self.terms[t]
+        WS = WS_all[idx]
+        h0 = (T[idx].max(axis=0) if gws == "l1" else T[idx].sum(axis=0)) - Zs
+        U = self.Z[np.argsort(h0, kind="stable")[:starts]]
+        if warm is not None and len(warm):
+            W = np.asarray(warm, dtype=float)
+            U = np.vstack([W / np.linalg.norm(W, axis=1, keepdims=True), U])
+        R = float(h0.min())
+        g, p = self._g(WS, s, gws, U)
+        best_g, best_u = g.copy(), U.copy()
+        for k in range(steps):
+            grad = p - g[:, None] * U  # tangential part of the subgradient on the sphere
+            gn = np.sqrt(np.einsum("ij,ij->i", grad, grad))[:, None]
+            U = U - (0.3 / (1.0 + 0.15 * k)) * grad / np.maximum(gn, 1e-300) * np.minimum(1.0, gn)
+            U /= np.sqrt(np.einsum("ij,ij->i", U, U))[:, None]
+            g, p = self._g(WS, s, gws, U)
+            better = g < best_g
+            best_g[better], best_u[better] = g[better], U[better]
+        R = min(R, float(best_g.min()))
+        return R, best_u[np.argsort(best_g, kind="stable")[:8]]
+
+    def _value(self, t: int, R: float) -> float:
+        w, A = self.terms[t][0], self.terms[t][4]
+        if R <= 0.0:
+            return 0.0
+        R = R * (1.0 + _BOUND_INFLATE) + 1e-15
+        return w * float(np.sqrt(max(R * R - A, 0.0)))
+
+    def __call__(self, idx, warm=None) -> float:
+        if not self.available:
+            return float("inf")
+        idx = np.asarray(idx, dtype=int)
+        self.count += 1
+        total = 0.0
+        for t in range(len(self.terms)):
+            R, _ = self._descend(t, idx, None if warm is None else warm[t], BOUND_STARTS, self.steps)
+            total += self._value(t, R)
+        return total
+
+    def critical_directions(self, idx, hint=None) -> list | None:
+        """Per term, the directions (<= 8, 6) where formation ``idx``'s value is decided (a
+        longer descent): warm starts for the bounds of its neighbours. hint : (m, 6) extra
+        starts (e.g. its L1 nearest-facet normals) or None."""
+        if not self.available:
+            return None
+        idx = np.asarray(idx, dtype=int)
+        return [self._descend(t, idx, hint, CRITICAL_STARTS, 2 * self.steps)[1] for t in range(len(self.terms))]
+
+
 def burn_forces(debris, pos_body, nrm_body, cfg):
     """graspdebris.grasp.forces.max_stack_acceleration with the [agents]/[validate] settings."""
     a, v, g = cfg["agents"], cfg["validate"], cfg["grasp"]
@@ -174,8 +309,13 @@ class Surrogate:
     """Batched support-function surrogate of the objective (see the module docstring).
 
     ``values(idx)`` with idx : (B, n) candidate indices -> (B,) float (higher is better;
-    <= 0: not force closure for certain when negative).
+    <= 0: not force closure for certain when negative). ``coarse_values(idx, q)``: the same
+    on the first q directions only, in float32 (a looser outer bound, ~q/2048 of the work:
+    the exhaustive coarse stage ranks every formation of a small candidate set with it).
+    Formations are aggregated column by column (no (B, n, q) temporaries), in chunks.
     """
+
+    CHUNK = 512  # formations per chunk: (CHUNK, q) temporaries
 
     def __init__(self, W_all: np.ndarray, objective: str, cfg, q: int = SURROGATE_DIRECTIONS):
         self.weights = objective_weights(objective, cfg)
@@ -202,29 +342,56 @@ class Surrogate:
                 # proxy of the burn LP: the largest pure +y force (zero torque) in the Linf GWS,
                 # i.e. with every agent's contact force bounded by one unit
                 self.terms.append((w, "rays", "linf", D, [(1.0, Z @ r)]))
+        self._tables: dict = {}  # (id of H, gws, q, dtype) -> the table the aggregation reads
         self.count = 0
 
-    @staticmethod
-    def _support(H: np.ndarray, idx: np.ndarray, gws: str) -> np.ndarray:
-        Hs = H[idx]  # (B, n, q)
-        if gws == "l1":
-            return Hs.max(axis=1)
-        return np.maximum(Hs, 0.0).sum(axis=1)
+    def _table(self, H: np.ndarray, gws: str, q: int, dtype) -> np.ndarray:
+        key = (id(H), gws, q, np.dtype(dtype).str)
+        T = self._tables.get(key)
+        if T is None:
+            T = H[:, :q] if gws == "l1" else np.maximum(H[:, :q], 0.0)
+            T = self._tables[key] = np.ascontiguousarray(T, dtype=dtype)
+        return T
 
-    def values(self, idx) -> np.ndarray:
-        idx = np.atleast_2d(np.asarray(idx, dtype=int))
-        self.count += len(idx)
-        closure = self.H1[idx].max(axis=1).min(axis=1)  # (B,) L1 epsilon outer bound
+    @staticmethod
+    def _aggregate(T: np.ndarray, idx: np.ndarray, gws: str) -> np.ndarray:
+        """Support of each formation: (B, q) = max (L1) or sum (Linf, T = max(H, 0)) over n."""
+        out = T[idx[:, 0]]
+        for j in range(1, idx.shape[1]):
+            if gws == "l1":
+                np.maximum(out, T[idx[:, j]], out=out)
+            else:
+                out += T[idx[:, j]]
+        return out
+
+    def _values(self, idx: np.ndarray, q: int, dtype) -> np.ndarray:
+        h1 = self._aggregate(self._table(self.H1, "l1", q, dtype), idx, "l1")
+        closure = h1.min(axis=1)  # (B,) L1 epsilon outer bound
         total = np.zeros(len(idx))
         for w, kind, gws, H, extra in self.terms:
-            h = self._support(H, idx, gws)
+            h = h1 if (H is self.H1 and gws == "l1") else self._aggregate(self._table(H, gws, q, dtype), idx, gws)
             if kind == "ball":
-                total += w * (h - extra[None, :]).min(axis=1)
+                total += w * (h - extra[None, :q]).min(axis=1)
             else:
                 for wk, ur in extra:
+                    ur = ur[:q]
                     pos = ur > 1e-12
                     total += w * wk * (h[:, pos] / ur[pos][None, :]).min(axis=1)
         return np.where(closure > 0.0, total, closure)
+
+    def _batched(self, idx, q: int, dtype) -> np.ndarray:
+        idx = np.atleast_2d(np.asarray(idx, dtype=int))
+        self.count += len(idx)
+        if len(idx) == 0:
+            return np.zeros(0)
+        return np.concatenate([self._values(idx[s : s + self.CHUNK], q, dtype)
+                               for s in range(0, len(idx), self.CHUNK)])
+
+    def values(self, idx) -> np.ndarray:
+        return self._batched(idx, self.H1.shape[1], np.float64)
+
+    def coarse_values(self, idx, q: int = 512) -> np.ndarray:
+        return self._batched(idx, min(int(q), self.H1.shape[1]), np.float32)
 
 
 class HullSurrogate:

@@ -1,20 +1,29 @@
-"""Coarse-to-fine formation search over a candidate set.
+"""Coarse-to-fine formation search over a candidate set; its work scales with the problem.
 
-1. Coarse: simulated annealing with restarts on the batched surrogate (objectives.Surrogate,
-   microseconds per formation),
-   moves that shift one agent to a neighbouring candidate (or, now and then, anywhere),
-   then a steepest-ascent polish; every visited formation goes into a pool.
+1. Coarse: when the spaced formations of the candidate set number at most
+   ``EXHAUSTIVE_LIMIT`` (small sets: C(30, 4) = 27405), every one is scored by the batched
+   support surrogate (objectives.Surrogate: first on 512 of its directions in float32, the
+   best ``EXHAUSTIVE_KEEP`` again on all of them); no sampling can do better. Otherwise
+   simulated annealing with restarts on the surrogate (microseconds per formation), moves
+   that shift one agent to a neighbouring candidate (or, now and then, anywhere), then a
+   steepest-ascent polish. Scored formations go into a pool.
 2. Middle: the pool's best are re-ranked by the objective's L1 analogue on a 4-edge cone
    (objectives.HullSurrogate, about 1 ms); it also orders the moves of the local search.
 3. Fine: the best distinct formations of the pool are scored with the exact objective; an
    exact local search (first improvement, moves tried in surrogate order) climbs from the
-   best of them in turn; the candidates are then densified around the best formations
-   (``refine``, up to four levels, each finer) and the climb repeats; finally iterated kicks (re-place one or
-   two agents at random) climb again, until 2 x ``restarts`` kicks in a row bring nothing.
+   best of them in turn. A move is evaluated exactly only when a certified upper bound of
+   its value (objectives.SupportBound: support function on the sphere, warm-started where
+   the current formation's value is decided, about 1 ms) exceeds the current value:
+   certifying a local optimum then costs a few exact evaluations instead of ~60. The
+   candidates are then densified around the best formations (``refine``, up to four
+   levels, each finer) and the climb repeats; finally iterated kicks (re-place one or two
+   agents at random) climb again, until 2 x ``restarts`` kicks in a row bring nothing
+   (``KICK_STALE_SMALL`` when the coarse stage scored every formation).
 4. The best ``top`` distinct formations by (force closure, exact value) are returned.
 
-Budgets: ``max_evaluations`` exact evaluations (deterministic) and ``time_limit`` seconds.
-Formations are (n,) int arrays of feasible-candidate indices; keys are sorted tuples.
+Exact values are memoised by the sorted candidate indices (a formation is never evaluated
+twice). Budgets: ``max_evaluations`` exact evaluations (deterministic) and ``time_limit``
+seconds. Formations are (n,) int arrays of feasible-candidate indices; keys are sorted tuples.
 """
 
 from __future__ import annotations
@@ -33,6 +42,9 @@ PAIR_TRIES = 12  # two-agent moves tried exactly (surrogate's best) once single 
 GROUP_TRIES = 16  # then random moves of every agent at once
 MID_POOL = 300  # pool formations re-ranked by the middle stage (coarser-cone L1 hull)
 MID_MOVES = 24  # moves re-ranked by the middle stage before exact evaluation
+EXHAUSTIVE_LIMIT = 200_000  # at most this many spaced formations: the coarse stage scores them all
+EXHAUSTIVE_KEEP = 4000  # of those, the best by the coarse-direction surrogate get the full one
+KICK_STALE_SMALL = 2  # idle kicks that end the search on a small set (else 2 x restarts)
 
 
 @dataclass(frozen=True)
@@ -51,6 +63,8 @@ class Evaluated:
     idx: tuple[int, ...]
     closure: bool
     value: float
+    # (m, 6) unit directions where the value is decided (L1 nearest-facet normals), or None
+    dirs: object = field(default=None, compare=False, repr=False)
 
     @property
     def key(self) -> tuple[bool, float]:
@@ -66,6 +80,8 @@ class SearchResult:
     stopped: str  # "converged", "max_evaluations" or "time_limit"
     candidates: object = None  # the final CandidateSet (the indices in ``best`` refer to it)
     exact_trace: tuple[float, ...] = field(default=())  # best closure value after each exact evaluation
+    pruned: int = 0  # local-search moves skipped by the certified upper bound (no exact evaluation)
+    coarse: str = "anneal"  # "exhaustive": every spaced formation was scored by the surrogate
 
 
 def random_formation(compatible: np.ndarray, n: int, rng: np.random.Generator, tries: int = 20) -> np.ndarray | None:
@@ -82,6 +98,25 @@ def random_formation(compatible: np.ndarray, n: int, rng: np.random.Generator, t
                 if len(chosen) == n:
                     return np.array(chosen, dtype=int)
     return None
+
+
+def compatible_formations(compatible: np.ndarray, n: int, limit: int) -> np.ndarray | None:
+    """Every formation of n mutually compatible candidates, as sorted index rows (M, n) in
+    lexicographic order; None when there are more than ``limit`` (or a partial level is)."""
+    f = len(compatible)
+    if n < 1 or f < n or math.comb(f, n) > 64 * limit:
+        return None
+    sets = np.arange(f)[:, None]
+    later = np.arange(f)[None, :]
+    for _ in range(1, n):
+        ok = later > sets[:, -1:]
+        for col in range(sets.shape[1]):
+            ok &= compatible[sets[:, col]]
+        r, c = np.nonzero(ok)
+        if len(r) > limit:
+            return None
+        sets = np.hstack([sets[r], c[:, None]])
+    return sets
 
 
 def _key(idx) -> tuple[int, ...]:
@@ -220,6 +255,16 @@ def _anneal(cands, surrogate, n, steps, rng, pool, clock, fraction) -> None:
         cur, cur_v = moves[j], float(mv[j])
 
 
+def _exhaustive(surrogate, forms: np.ndarray, pool: dict) -> None:
+    """Score every formation (M, n) (sorted rows) with the coarse-direction surrogate, then
+    the best ``EXHAUSTIVE_KEEP`` with the full one; those go into ``pool``."""
+    v = surrogate.coarse_values(forms)
+    top = np.sort(np.argsort(-v, kind="stable")[:EXHAUSTIVE_KEEP])
+    full = surrogate.values(forms[top])
+    for f, val in zip(forms[top].tolist(), full.tolist()):
+        pool[tuple(f)] = val
+
+
 def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Generator,
            progress: Callable[[str, int, int], None] | None = None,
            refine: Callable | None = None, levels: int = 4) -> SearchResult:
@@ -240,12 +285,17 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
     report = progress or (lambda stage, done, total: None)
     surrogate, exact, mid = make_objectives(cands)
     pool: dict[tuple[int, ...], float] = {}
-    steps = min(settings.coarse_steps, 40 * cands.n_feasible)  # small candidate sets need fewer
-    for r in range(settings.restarts):
-        _anneal(cands, surrogate, n, steps, rng, pool, clock, 0.4)
-        report("coarse", r + 1, settings.restarts)
-        if not clock.left(0.4):
-            break
+    forms = compatible_formations(cands.compatible, n, EXHAUSTIVE_LIMIT)
+    if forms is not None:  # few formations: score every one (no annealing can do better)
+        _exhaustive(surrogate, forms, pool)
+        report("coarse", 1, 1)
+    else:
+        steps = min(settings.coarse_steps, 40 * cands.n_feasible)  # small candidate sets need fewer
+        for r in range(settings.restarts):
+            _anneal(cands, surrogate, n, steps, rng, pool, clock, 0.4)
+            report("coarse", r + 1, settings.restarts)
+            if not clock.left(0.4):
+                break
     st = _ExactStage(cands, surrogate, exact, settings, clock, report, rng, mid)
     # seeds: the pool's best by the support surrogate, re-ranked by the middle stage
     ranked = sorted(pool, key=lambda k: (-pool[k], k))[:MID_POOL]
@@ -275,7 +325,8 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
         alive = st.climb_from_best(len(tops))
     # iterated local search: kick the best (one or two agents re-placed) and climb again
     kicks, stale = 0, 0
-    while alive and st.cache and kicks < 4 * settings.restarts and stale < 2 * settings.restarts:
+    stale_limit = KICK_STALE_SMALL if forms is not None else 2 * settings.restarts
+    while alive and st.cache and kicks < 4 * settings.restarts and stale < stale_limit:
         kicks += 1
         before = st.ranked()[0].key
         base = np.array(st.ranked()[0].idx)
@@ -297,11 +348,13 @@ def search(cands, make_objectives, settings: SearchSettings, rng: np.random.Gene
     return SearchResult(
         best=tuple(st.cache[k] for k in keep),
         evaluations=int(st.exact.count),
-        surrogate_evaluations=int(st.surrogate.count) + (int(st.mid.count) if st.mid is not None else 0),
+        surrogate_evaluations=int(st.surrogate.count) + (int(st.mid.count) if st.mid is not None else 0) + st.bounds,
         seconds=clock.elapsed(),
         stopped=st.stopped,
         candidates=st.cands,
         exact_trace=tuple(st.trace),
+        pruned=st.pruned,
+        coarse="exhaustive" if forms is not None else "anneal",
     )
 
 
@@ -315,6 +368,9 @@ class _ExactStage:
         self.trace: list[float] = []
         self.best_closure = 0.0
         self.stopped = "converged"
+        self.pruned = 0  # moves skipped by the certified upper bound
+        self.bounds = 0  # upper bounds computed
+        self._warm_memo: dict = {}
 
     def evaluate(self, idx) -> Evaluated | None:
         """Exact (closure, value) of a formation; None once a budget has run out."""
@@ -328,7 +384,7 @@ class _ExactStage:
             self.stopped = "time_limit"
             return None
         closure, value = self.exact.evaluate(np.array(key))
-        e = Evaluated(key, closure, value)
+        e = Evaluated(key, closure, value, getattr(self.exact, "last_directions", None))
         self.cache[key] = e
         if closure:
             self.best_closure = max(self.best_closure, value)
@@ -352,13 +408,33 @@ class _ExactStage:
             head = head[np.argsort(-self.mid.values(moves[head]), kind="stable")]
             order = np.concatenate([head, order[MID_MOVES:]])
         order = order[:limit]
+        bound = getattr(self.exact, "bound", None)
+        prune = cur.closure and bound is not None and bound.available
+        warm = self._warm(cur, bound) if prune else None
         for j in order:
+            if prune and _key(moves[j]) not in self.cache:
+                self.bounds += 1
+                if bound(moves[j], warm) <= cur.value:
+                    self.pruned += 1  # certified: this move cannot beat the current formation
+                    continue
             e = self.evaluate(moves[j])
             if e is None:
                 return None, False
             if e.key > cur.key:
                 return e, True
         return None, True
+
+    def _warm(self, cur: Evaluated, bound) -> list | None:
+        """Warm directions of the bounds of ``cur``'s moves (memoised per formation): its L1
+        nearest-facet normals, refined by a longer descent when the bound descends."""
+        if cur.idx not in self._warm_memo:
+            if bound.steps == 0:
+                w = None if cur.dirs is None else [cur.dirs] * len(bound.terms)
+            else:
+                w = bound.critical_directions(np.array(cur.idx), cur.dirs)
+                self.bounds += 1
+            self._warm_memo[cur.idx] = w
+        return self._warm_memo[cur.idx]
 
     def climb(self, start: Evaluated) -> Evaluated | None:
         """First improvement over single-agent neighbour moves in surrogate order, then over
