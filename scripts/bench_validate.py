@@ -10,6 +10,8 @@ Measured in one run on this machine:
   the controller overhead ratio = physics-only steps/s over full-loop steps/s (target <= 2);
 * real-time factor = simulated seconds per wall second of the full loop, for 4 and 8 agents on
   the LDEF scenario mesh (CoACD hulls) and on a cube;
+* each scene: best of ``--repeats`` alternating runs (full loop, then its replay) from the same
+  squeezed state, so that a busy machine disturbs the ratio less;
 * CoACD cold (empty cache) vs cached on the LDEF mesh.
 """
 
@@ -82,7 +84,9 @@ def squeezed_sim(mesh_path, n_agents, mass, over=None):
     return sim, len(prep.hulls)
 
 
-def bench_scene(name, mesh_path, n_agents, mass, seconds):
+def bench_scene(name, mesh_path, n_agents, mass, seconds, repeats=3):
+    """Best of ``repeats`` alternating runs of the full loop and of its physics-only replay (the
+    machine is shared: the best run of each is the least disturbed one)."""
     sim, nh = squeezed_sim(mesh_path, n_agents, mass)
     touched = int(sim.touched.sum())
     saved = sim.save()
@@ -96,21 +100,27 @@ def bench_scene(name, mesh_path, n_agents, mass, seconds):
         inputs.append(sim.d.xfrc_applied.copy())
 
     sim._apply = apply
-    s0, t0 = sim.steps, time.perf_counter()
-    sim.run_phase("burn1", seconds, "hold", accel=_ramp(0.002, 1.0, None), f_min=0.5, thrusting=True, rehold=True)
-    wall = time.perf_counter() - t0
-    full = (sim.steps - s0) / wall
-    # physics only: the same steps with the recorded inputs, no controller
-    sim.restore(saved)
     m, d, K = sim.m, sim.d, sim.K
-    t0 = time.perf_counter()
-    for xf in inputs:
-        d.xfrc_applied[:] = xf
-        mujoco.mj_step(m, d, K)
-    phys = len(inputs) * K / (time.perf_counter() - t0)
+    full_t, phys_t = [], []
+    lp0 = sim.alloc.solves
+    for _ in range(repeats):
+        inputs.clear()
+        sim.restore(saved)
+        s0, t0 = sim.steps, time.perf_counter()
+        sim.run_phase("burn1", seconds, "hold", accel=_ramp(0.002, 1.0, None), f_min=0.5, thrusting=True, rehold=True)
+        full_t.append((time.perf_counter() - t0) / (sim.steps - s0))
+        # physics only: the same steps with the recorded inputs, no controller
+        sim.restore(saved)
+        t0 = time.perf_counter()
+        for xf in inputs:
+            d.xfrc_applied[:] = xf
+            mujoco.mj_step(m, d, K)
+        phys_t.append((time.perf_counter() - t0) / (len(inputs) * K))
+    full, phys = 1.0 / min(full_t), 1.0 / min(phys_t)
+    ctrl_us = 1e6 * K * (min(full_t) - min(phys_t))
     print(f"{name:<22} agents {n_agents:>2} (touched {touched})  hulls {nh:>2}  physics-only {phys:>8.0f} steps/s  "
-          f"full loop {full:>7.0f} steps/s  overhead x{phys / full:4.2f}  real-time x{seconds / wall:6.1f}  "
-          f"(LP solves {sim.alloc.solves})")
+          f"full loop {full:>7.0f} steps/s  overhead x{phys / full:4.2f}  real-time x{full * sim.dt:6.1f}  "
+          f"(controller {ctrl_us:4.0f} us per control step; LP solves {(sim.alloc.solves - lp0) / repeats:.0f} per run)")
     return phys, full
 
 
@@ -138,6 +148,7 @@ def bench_coacd():
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per measurement")
+    ap.add_argument("--repeats", type=int, default=3, help="alternating full/physics runs per scene (best of)")
     ap.add_argument("--no-coacd", action="store_true", help="skip the cold CoACD run (about a minute)")
     ap.add_argument("--no-parallel", action="store_true", help="skip the parallel speed-up (scripts/bench_parallel.py)")
     a = ap.parse_args()
@@ -146,9 +157,9 @@ def main():
         cube = Path(tmp) / "cube.stl"
         trimesh.creation.box(extents=(2.0, 2.0, 2.0)).export(cube)
         for n in (4, 8):
-            bench_scene("cube 2 m, 1000 kg", cube, n, 1000.0, a.seconds)
+            bench_scene("cube 2 m, 1000 kg", cube, n, 1000.0, a.seconds, a.repeats)
     for n in (4, 8):
-        bench_scene("LDEF, 9700 kg", LDEF, n, 9700.0, a.seconds)
+        bench_scene("LDEF, 9700 kg", LDEF, n, 9700.0, a.seconds, a.repeats)
     if not a.no_coacd:
         bench_coacd()
     if not a.no_parallel:  # validate --top / sweep on 1 vs 2 worker processes

@@ -34,6 +34,7 @@ def _thrust_dirs() -> np.ndarray:
 
 
 _DIRS = _thrust_dirs()
+_DIRS_T = np.ascontiguousarray(_DIRS.T)
 
 
 # Levi-Civita tensor: one einsum is the row-wise cross product (bit for bit the component formula:
@@ -88,13 +89,15 @@ class Allocator:
         # the LP sits on the margin cone; its linear corrections may use half the remaining slack
         loose = 0.5 * (1.0 + self.margin) * self.mu
         fn = (f * self.d).sum(axis=1)
+        if not fn.min() >= 0.5 * f_min - 1e-9:  # (the same test as (fn >= ...).all(), NaN included)
+            return False
         ft2 = (f * f).sum(axis=1) - fn * fn
-        return bool((fn >= 0.5 * f_min - 1e-9).all() and (ft2 <= (loose * fn) ** 2 + 1e-12).all())
+        return bool((ft2 <= (loose * fn) ** 2 + 1e-12).all())
 
     def _fits(self, f: np.ndarray, agent_accel) -> bool:
         af = 0.0 if agent_accel is None else self.agent_mass * np.asarray(agent_accel, float)
         # the LP's thrust planes, with 5% of slack for the linear corrections (the LP keeps headroom)
-        return bool(np.all((f + af) @ _DIRS.T <= 1.05 * self.max_thrust))
+        return bool(((f + af) @ _DIRS_T).max() <= 1.05 * self.max_thrust)
 
     def project(self, f: np.ndarray, f_min: float) -> np.ndarray:
         """Each force moved into its (margin) cone with normal >= f_min: what an agent can push."""
@@ -112,10 +115,11 @@ class Allocator:
         w[3:] = torque
         last = self._last
         if last is not None and last[1] == f_min:  # fast path: the linear map, if admissible
-            dw = w - last[0]
+            d0 = w - last[0]
+            dw = d0.copy()
             dw[3:] /= self.lever
             if dw @ dw <= (self.reuse * self.scale) ** 2:
-                f = last[2] + (self.P @ (w - last[0])).reshape(-1, 3)
+                f = last[2] + (self.P @ d0).reshape(-1, 3)
                 if self._in_cones(f, f_min) and self._fits(f, agent_accel):
                     return f, True
         wn = w.copy()
