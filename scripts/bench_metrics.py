@@ -18,8 +18,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+# measure this checkout, not an installed copy (python puts scripts/ first on the path)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from graspdebris.grasp import metrics as M
 from graspdebris.grasp import gws
@@ -196,7 +200,8 @@ def main(argv=None) -> int:
     for name, W in hard_cases().items():
         e, dt = timed(M.epsilon_linf, W)
         ref = med[same[W.shape[0]]]
-        print(f"  {name:34s} eps {e:10.6f}   {dt * 1e3:8.1f} ms   {dt / ref:6.1f} x")
+        cert = "exact" if e == 0.0 or linf_polytope(W).exact else "lower bound"
+        print(f"  {name:34s} eps {e:10.6f}   {dt * 1e3:8.1f} ms   {dt / ref:6.1f} x   {cert}")
     return 0
 
 

@@ -3,14 +3,17 @@
 * L1 GWS: conv(all w_ij), explicit qhull (few points).
 * Linf GWS: Minkowski sum over contacts of conv({0} U {w_ij}). Its explicit hull has
   (k+1)^n points; instead we grow an inner hull from support points
-  (``expanding_polytope``): h(u) = sum_i max(0, max_j u . w_ij). The inner hull's nearest
-  facet is a lower bound on the exact distance, every support value an upper bound; the
-  iteration stops when they meet (the nearest facet lies on the true boundary). A warm
-  start (projected subgradient descent of h on the sphere) gives a good upper bound first,
-  so facets above it are never refined; points are shrunk by 1e-10 towards the origin
-  (still inside, general position for qhull) and the final value is refitted through the
-  unshrunk facet vertices. 4 x 8: ~10 ms CPU, ~1500 x faster than the explicit hull here;
-  the Linf volume comes from a mixed subdivision instead (grasp/linf_volume.py).
+  (``expanding_polytope``): h(u) = sum_i max(0, max_j u . w_ij) (the support of a
+  Minkowski sum is the sum of the summands' supports, one matrix product for many u).
+  The inner hull's nearest facet is a lower bound on the exact distance, every support
+  value an upper bound; the iteration stops when they meet (every facet below the upper
+  bound lies on the true boundary). It starts from the support points along the +-axes
+  and inserts one support point per step, that of the nearest facet not yet found tight,
+  into an incremental beneath-beyond hull (``_InnerHull``; one qhull at the start, a qhull
+  rebuild only after a degenerate step). Points are shrunk by 1e-10 towards the origin
+  (still inside, general position) and the final value is refitted through the unshrunk
+  facet vertices. 4 x 8: ~5 ms CPU (scripts/bench_metrics.py); the Linf volume comes
+  from a mixed subdivision instead (grasp/linf_volume.py).
 
 Degenerate sets (rank < 6, coplanar, duplicates) give distance 0, never a qhull exception.
 """
@@ -27,10 +30,10 @@ DIM = 6
 CLOSURE_TOL = 1e-9
 _REL_TOL = 1e-11  # support-vs-facet tightness, relative to the wrench scale
 _SHRINK = 1e-10  # random inward shrink of inner-hull points (general position for qhull)
-# Incremental qhull is 1.5-10x faster than rebuilding every step, but a qhull topology
-# error inside scipy's add_points calls exit() (code 7, qh_ERRtopology) instead of raising:
-# random 3-8 contact formations on LDEF hit it even on shrunk points (see
-# tests/unit/test_gws_no_exit.py). Off until scipy raises there; rebuilds are safe.
+# scipy's incremental qhull (ConvexHull(..., incremental=True).add_points) calls exit()
+# (code 7, qh_ERRtopology) on a qhull topology error instead of raising: random 3-8
+# contact formations on LDEF hit it even on shrunk points (tests/unit/test_gws_no_exit.py).
+# Never used: _InnerHull grows its own hull in numpy and falls back to a full qhull.
 _INCREMENTAL = False
 
 
@@ -77,12 +80,17 @@ def l1_hull(W: np.ndarray) -> ConvexHull | None:
 
 
 def linf_support(W: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Support of the Linf GWS. W : (n, k, 6), U : (q, 6) -> values (q,), points (q, 6)."""
-    dots = np.einsum("nkd,qd->qnk", W, U)  # (q, n, k)
+    """Support of the Linf GWS. W : (n, k, 6), U : (q, 6) -> values (q,), points (q, 6).
+
+    h(u) = sum_i max(0, max_j u . w_ij): the support of a Minkowski sum is the sum of the
+    summands' supports (one matrix product for all q directions)."""
+    n, k, dim = W.shape
+    U = np.asarray(U, dtype=float)
+    dots = (U @ W.reshape(n * k, dim).T).reshape(len(U), n, k)
     j = np.argmax(dots, axis=2)  # (q, n)
-    best = np.take_along_axis(dots, j[..., None], axis=2)[..., 0]  # (q, n)
+    best = dots.max(axis=2)  # (q, n)
     active = best > 0.0
-    chosen = W[np.arange(W.shape[0])[None, :], j]  # (q, n, 6)
+    chosen = W[np.arange(n)[None, :], j]  # (q, n, 6)
     pts = np.einsum("qn,qnd->qd", active.astype(float), chosen)
     vals = np.where(active, best, 0.0).sum(axis=1)
     return vals, pts
@@ -100,10 +108,21 @@ def linf_explicit_points(W: np.ndarray) -> np.ndarray:
     return pts
 
 
+@dataclass(frozen=True)
+class InnerHull:
+    """The final inner hull of an expanding polytope: facets ``equations`` (f, d + 1), rows
+    [u, -offset] with u . x <= offset inside (qhull's convention), ``simplices`` (f, d)
+    vertex rows of ``points`` (p, d) (shrunk towards the origin, see expanding_polytope)."""
+
+    equations: np.ndarray
+    simplices: np.ndarray
+    points: np.ndarray
+
+
 @dataclass
 class PolytopeResult:
     distance: float  # exact distance from the origin to the boundary, 0 if not strictly inside
-    hull: ConvexHull | None  # the final inner hull (its nearest facet is on the true boundary)
+    hull: InnerHull | None  # the final inner hull (its nearest facet is on the true boundary)
     points: np.ndarray
     iterations: int
     exact: bool = True  # False only if the iteration cap hit: distance is then a lower bound
@@ -115,61 +134,179 @@ def _fibonacci_dirs(q: int, dim: int, rng_seed: int = 0) -> np.ndarray:
     return U / np.linalg.norm(U, axis=1, keepdims=True)
 
 
-class _InnerHull:
-    """Incremental qhull of a growing set of support points (never raises QhullError).
+class _HullError(Exception):
+    """A beneath-beyond step met a degenerate configuration: rebuild with qhull."""
 
-    On a qhull precision/topology error (the point sets of Minkowski sums are highly
-    degenerate) the hull is rebuilt from all points with the next option set (wide merges
-    allowed, exact merges, then joggled). The equations only ever serve as lower bounds
-    (an inner hull) and as directions to query the support function, so a rebuilt or
-    joggled hull keeps the certificate valid.
+
+class _InnerHull:
+    """Convex hull of a growing point set in R^d with simplicial facets (never raises
+    QhullError, never calls scipy's incremental qhull, see ``_INCREMENTAL``).
+
+    Built by qhull (option sets tried in turn, joggle last), then grown point by point
+    (beneath-beyond): the facets a new point sees are replaced by the cone from the point
+    over their horizon ridges. A new facet's hyperplane comes from the two facets at its
+    ridge (the pencil of hyperplanes through a ridge: a positive combination of the seen
+    and the unseen one, so no cancellation), its neighbours from matching the sub-ridges
+    through the new point. A point within ``eps`` of a facet's hyperplane counts as beneath
+    it (a flat ridge, at most eps away from convex); an inconsistent step (an open horizon)
+    rebuilds everything with qhull. Facets: rows of ``V`` (vertex ids into ``points``),
+    ``N`` (the neighbour opposite each vertex), columns of ``E`` (d + 1, cap) = [u; -offset]
+    (unit outward normal u, u . x <= offset inside; dead columns are [0; -inf]).
+
+    ``exact_points`` are the points as given; ``points`` are shrunk towards the origin by
+    a random factor in [1 - shrink, 1] (they stay in P when 0 is in P, and leave the
+    coplanar positions of Minkowski sums). Both hold ``npts`` rows.
     """
 
-    _OPTIONS = ("Q12", "Qx Q12", "Q12 Q3 Q5")
+    _OPTIONS = ("Q12", "Qx Q12", "Q12 Q3 Q5", "QJ")
+    _BITS = 15  # vertex ids < 32768: a sub-ridge key (d - 2 ids besides the new one) fits int64
 
-    def __init__(self, points: np.ndarray, shrink: float = 0.0, seed: int = 0):
+    def __init__(self, points: np.ndarray, shrink: float, scale: float, seed: int = 0):
         self._shrink = shrink
         self._rng = np.random.default_rng(seed)
         pts = np.asarray(points, dtype=float)
+        self.d = d = pts.shape[1]
         self._keys = {p.tobytes() for p in pts}
-        self.exact_points = pts  # unshrunk, row for row with ``points``
-        self.points = self._perturb(pts)
-        self.hull: ConvexHull | None = None
-        self.incremental = False
-        self._build()
+        self.npts = len(pts)
+        self._P = np.zeros((max(64, 2 * len(pts)), d))  # shrunk points, capacity rows
+        self._X = np.zeros_like(self._P)  # exact points
+        self._P[: self.npts] = self._perturb(pts)
+        self._X[: self.npts] = pts
+        self.eps = 2e-15 * max(scale, 1e-300)
+        sub = np.array([[k for k in range(d) if k != l] for l in range(d)])
+        self._cols = sub[: d - 1, : d - 2]  # slots of a sub-ridge through the last vertex
+        self._shifts = (self._BITS * np.arange(max(d - 2, 0))).astype(np.int64)
+        self.rebuilds = 0
+        self.ok = False
+        self.build()
+
+    @property
+    def points(self) -> np.ndarray:
+        return self._P[: self.npts]
+
+    @property
+    def exact_points(self) -> np.ndarray:
+        return self._X[: self.npts]
+
+    def offsets(self) -> np.ndarray:
+        """(nfac,) facet offsets, inf for dead facets."""
+        return -self.E[self.d, : self.nfac]
+
+    def normals(self, idx: np.ndarray) -> np.ndarray:
+        """(len(idx), d) unit outward normals of facets idx."""
+        return self.E[: self.d, idx].T
 
     def _perturb(self, pts: np.ndarray) -> np.ndarray:
-        """Shrink each point towards the origin by a random factor in [1 - shrink, 1]: the
-        points stay in P (0 is in P, P convex), and leave the coplanar positions that make
-        qhull merge facets."""
         if self._shrink <= 0:
             return pts
         return pts * (1.0 - self._shrink * self._rng.random((len(pts), 1)))
 
-    def _build(self, start: int = 0) -> None:
-        self.close()
-        self.hull = None
-        if len(self.points) <= self.points.shape[1]:
+    def build(self, start: int = 0) -> None:
+        """(Re)build from all points with qhull; ``ok`` False if no option set works."""
+        self.rebuilds += 1
+        self.ok = False
+        self.incremental = False
+        if self.npts <= self.d:
             return
         for opt in self._OPTIONS[start:]:
             try:
-                # scipy's incremental add_points ends the process (exit code 7,
-                # qh_ERRtopology) on a qhull topology error instead of raising: only use it
-                # on shrunk points (general position, no merges), see _INCREMENTAL
-                inc = _INCREMENTAL and self._shrink > 0
-                self.hull = ConvexHull(self.points, incremental=inc, qhull_options=opt)
-                self.incremental = inc
-                return
+                hull = ConvexHull(self.points, qhull_options=opt)
             except (QhullError, ValueError):
                 continue
-        self.incremental = False
-        try:
-            self.hull = ConvexHull(self.points, qhull_options="QJ")
-        except (QhullError, ValueError):
-            self.hull = None
+            self._from_qhull(hull, joggled=opt == "QJ")
+            return
+
+    def _from_qhull(self, hull: ConvexHull, joggled: bool) -> None:
+        self.V = np.array(hull.simplices, dtype=np.int64)
+        self.N = np.array(hull.neighbors, dtype=np.int64)
+        self.E = np.ascontiguousarray(hull.equations.T)
+        self.tight = np.zeros(len(self.V), dtype=bool)
+        self.nfac = len(self.V)
+        self.ndead = 0
+        self.ok = True
+        # grow incrementally only from a consistent triangulated boundary (each facet is
+        # its neighbours' neighbour) on unjoggled points
+        back = self.N[self.N]
+        sym = np.any(back == np.arange(self.nfac)[:, None, None], axis=2).all()
+        keys_fit = 3 <= self.d and (self.d - 2) * self._BITS <= 62
+        self.incremental = bool(sym) and keys_fit and not joggled
+
+    def _reserve(self, extra: int) -> None:
+        cap = len(self.V)
+        if self.nfac + extra <= cap:
+            return
+        pad = max(self.nfac + extra, 2 * cap) - cap
+        self.V = np.vstack([self.V, np.zeros((pad, self.d), dtype=np.int64)])
+        self.N = np.vstack([self.N, np.full((pad, self.d), -1, dtype=np.int64)])
+        dead = np.zeros((self.d + 1, pad))
+        dead[self.d] = -np.inf
+        self.E = np.ascontiguousarray(np.hstack([self.E, dead]))
+        self.tight = np.concatenate([self.tight, np.zeros(pad, dtype=bool)])
+
+    def _compact(self) -> None:
+        live = self.live()
+        ren = np.full(len(self.V), -1, dtype=np.int64)
+        ren[live] = np.arange(len(live))
+        self.V, self.N = self.V[live], ren[self.N[live]]
+        self.E, self.tight = np.ascontiguousarray(self.E[:, live]), self.tight[live]
+        self.nfac, self.ndead = len(live), 0
+
+    def live(self) -> np.ndarray:
+        return np.flatnonzero(np.isfinite(self.E[self.d, : self.nfac]))
+
+    def _insert(self, pi: int) -> None:
+        """Beneath-beyond step for point row ``pi`` (raises _HullError when inconsistent).
+        ``pi`` is the largest vertex id so far, so a new facet's sorted vertex row ends
+        with it and its sub-ridges through it are that row less one of the first d - 1."""
+        F, d = self.nfac, self.d
+        ph = np.append(self._P[pi], 1.0)
+        dist = ph @ self.E[:, :F]  # signed distances (dead facets: -inf)
+        vf = np.flatnonzero(dist > self.eps)
+        if len(vf) == 0:
+            return
+        nb = self.N[vf]
+        fh, ih = np.nonzero(dist[nb] <= self.eps)  # horizon ridges: (seen facet, opposite slot)
+        m = len(fh)
+        if m < d:
+            raise _HullError("horizon too small")
+        src, g = vf[fh], nb[fh, ih]
+        ar = np.arange(m)
+        newV = self.V[src]
+        newV[ar, ih] = pi
+        newV.sort(axis=1)  # pi last: the neighbour across the ridge is opposite slot d - 1
+        # hyperplane through ridge and p: dist_f E_g - dist_g E_f (dist_f > 0 >= dist_g)
+        En = self.E[:, g] * dist[src] - self.E[:, src] * dist[g]
+        nn = np.sqrt(np.einsum("im,im->m", En[:d], En[:d]))
+        if not np.all(nn > 0):
+            raise _HullError("degenerate new facet")
+        # neighbours among the new facets: each sub-ridge through p is shared by two
+        key = (newV[:, self._cols] << self._shifts).sum(axis=2).ravel()  # (m (d - 1),)
+        o = np.argsort(key, kind="stable")
+        ks = key[o]
+        if np.any(ks[0::2] != ks[1::2]) or np.any(ks[1:-1:2] == ks[2::2]):
+            raise _HullError("horizon is not a closed manifold")
+        self._reserve(m)
+        pos = np.argmax(self.N[g] == src[:, None], axis=1)
+        self.N[g, pos] = F + ar  # the unseen neighbour now borders the new facet
+        newN = np.empty((m, d), dtype=np.int64)
+        newN[:, d - 1] = g
+        a1, a2 = o[0::2], o[1::2]
+        flat = newN.reshape(-1)
+        flat[(a1 // (d - 1)) * d + a1 % (d - 1)] = a2 // (d - 1) + F
+        flat[(a2 // (d - 1)) * d + a2 % (d - 1)] = a1 // (d - 1) + F
+        self.V[F : F + m] = newV
+        self.N[F : F + m] = newN
+        self.E[:, F : F + m] = En / nn
+        self.tight[F : F + m] = False
+        self.E[:, vf] = 0.0
+        self.E[d, vf] = -np.inf
+        self.nfac += m
+        self.ndead += len(vf)
+        if self.ndead > self.nfac // 2 and self.nfac > 512:
+            self._compact()
 
     def add(self, new: np.ndarray) -> int:
-        """Add the points not yet in the set; returns how many were new."""
+        """Add the points not yet in the set (rows of new (q, d)); returns how many."""
         fresh = []
         for p in np.asarray(new, dtype=float):
             key = p.tobytes()
@@ -179,46 +316,27 @@ class _InnerHull:
         if not fresh:
             return 0
         fresh = np.array(fresh)
-        shrunk = self._perturb(fresh)
-        self.exact_points = np.vstack([self.exact_points, fresh])
-        self.points = np.vstack([self.points, shrunk])
-        if self.hull is not None and self.incremental:
-            try:
-                self.hull.add_points(shrunk)
-                return len(fresh)
-            except (QhullError, ValueError):
-                pass
-        self._build()
-        return len(fresh)
+        first, k = self.npts, len(fresh)
+        if first + k > len(self._P):
+            grow = max(first + k, 2 * len(self._P)) - len(self._P)
+            self._P = np.vstack([self._P, np.zeros((grow, self.d))])
+            self._X = np.vstack([self._X, np.zeros((grow, self.d))])
+        self._P[first : first + k] = self._perturb(fresh)
+        self._X[first : first + k] = fresh
+        self.npts += k
+        if not self.ok or not self.incremental or self.npts >= (1 << self._BITS):
+            self.build()
+            return k
+        try:
+            for pi in range(first, self.npts):
+                self._insert(pi)
+        except _HullError:
+            self.build()
+        return k
 
-    def close(self) -> None:
-        if self.hull is not None and self.incremental:
-            try:
-                self.hull.close()
-            except Exception:  # a hull left broken by a qhull error
-                pass
-        self.incremental = False
-
-
-_SPREAD = True
-_MAX_BATCH = 64
-_WARM = 48  # warm-start directions from descent_directions (0: none)
-
-
-def _spread(simplices: np.ndarray, cand: np.ndarray, batch: int) -> np.ndarray:
-    """Up to ``batch`` of the candidate facets (nearest first) that share no vertex with an
-    already chosen one: their support points tend to lift different regions of the hull,
-    so a step adds fewer redundant points (each step costs a full export of the hull)."""
-    used: set = set()
-    out = []
-    for f in cand:
-        vs = simplices[f]
-        if used.isdisjoint(vs.tolist()):
-            out.append(f)
-            used.update(vs.tolist())
-            if len(out) >= batch:
-                break
-    return np.array(out if out else cand[:1], dtype=np.int64)
+    def view(self) -> InnerHull:
+        live = self.live()
+        return InnerHull(self.E[:, live].T.copy(), self.V[live], self.points.copy())
 
 
 def descent_directions(support, dim: int, starts: int = 48, steps: int = 60, seed: int = 0) -> np.ndarray:
@@ -242,26 +360,29 @@ def descent_directions(support, dim: int, starts: int = 48, steps: int = 60, see
     return best_u[np.argsort(best_h)]
 
 
-def _refit(support, inner: "_InnerHull", facets: np.ndarray, tol: float) -> float:
-    """Upper bounds from the exact (unshrunk) hyperplanes of the nearest facets: min over
+def _refit(support, inner: _InnerHull, facets: np.ndarray, tol: float) -> float:
+    """Upper bounds from the exact (unshrunk) hyperplanes of the given facets: min over
     them of h(n) with n the unit normal through the facet's unshrunk vertices (inf if none
     is well defined). On a facet of P this is its exact offset."""
-    best = np.inf
-    simp = inner.hull.simplices[facets]
-    for s in simp:
-        X = inner.exact_points[s]  # (d, d)
-        try:
-            n = np.linalg.solve(X, np.ones(len(s)))  # n . x = 1 on the facet
-        except np.linalg.LinAlgError:
-            continue
-        norm = float(np.linalg.norm(n))
-        if not np.isfinite(norm) or norm <= 0:
-            continue
-        u = n / norm
-        h, _ = support(u[None, :])
-        if h[0] > tol:
-            best = min(best, float(h[0]))
-    return best
+    if len(facets) == 0:
+        return np.inf
+    X = inner.exact_points[inner.V[facets]]  # (f, d, d)
+    ok = np.abs(np.linalg.det(X)) > 1e-14 * np.abs(X).max(axis=(1, 2)) ** X.shape[1]
+    if not np.any(ok):
+        return np.inf
+    n = np.linalg.solve(X[ok], np.ones((int(ok.sum()), X.shape[1], 1)))[..., 0]  # n . x = 1
+    norm = np.linalg.norm(n, axis=1)
+    good = np.isfinite(norm) & (norm > 0)
+    if not np.any(good):
+        return np.inf
+    h, _ = support(n[good] / norm[good, None])
+    h = h[h > tol]
+    return float(h.min()) if len(h) else np.inf
+
+
+_QUERY = 8  # facets queried per step (nearest open ones first; one support call)
+_BATCH = 1  # support points inserted per step (those of the nearest facets not tight)
+_WARM = 0  # warm-start directions from descent_directions (0: none; they add points)
 
 
 def expanding_polytope(
@@ -269,33 +390,36 @@ def expanding_polytope(
     init_points: np.ndarray,
     scale: float,
     full: bool = False,
-    max_iterations: int = 2000,
-    batch: int = 32,
+    max_iterations: int = 4000,
+    batch: int | None = None,
     seed_dirs: np.ndarray | None = None,
 ) -> PolytopeResult:
     """Exact distance from the origin to the boundary of a convex polytope P given by its
     support function (an expanding-polytope / EPA iteration in R^d).
 
     support(U (q, d)) -> (h (q,), argmax points (q, d)); init_points (p, d) lie in P (used
-    only if the support points along the +-axes do not span R^d).
+    only if the support points along the +-axes and ``seed_dirs`` do not span R^d).
 
     Certificate: the inner hull H = conv(support points) lies in P (each point is shrunk
     towards the origin by a random factor in [1 - 1e-10, 1], which keeps it in P and puts
-    the points in general position for qhull, and costs at most that relative factor on
-    the bound), so its nearest facet offset L is a lower bound on the distance; every
-    support value h(u), |u| = 1, is an upper bound U. Each step queries h along the normals
-    of up to ``batch`` distinct facets of H below U, nearest first and sharing no vertex
-    (all facets tied with the nearest, up to 64, for symmetric grasps), and adds the support
-    points beyond their facets (incremental qhull; each step costs about 1 us per facet of
-    H, so fewer, fuller steps pay). It stops when L >= U (1 - 4e-10) - tol, at the latest
-    when the nearest facet of H lies on a facet of P, then refits the nearest facets through
-    their unshrunk vertices and returns the smallest support value found (exact on a facet
-    of P; the distance is within 4e-10 relative of it in any case). 0 when P has a
-    supporting half-space through (or beyond) the origin. ``seed_dirs`` (q, d): extra
-    initial support directions. ``full=True`` iterates until every facet is tight (H = P up
-    to the shrink).
+    the points in general position, and costs at most that relative factor on the bound),
+    so its nearest facet offset L is a lower bound on the distance; every support value
+    h(u), |u| = 1, is an upper bound U. Each step queries h along the normals of the
+    ``_QUERY`` nearest facets of H below U not yet found tight (one support call), marks
+    the tight ones, and inserts the support points beyond the nearest ``batch`` (default
+    1) of the others (beneath-beyond, ``_InnerHull``): one point at a time, nearest facet
+    first, adds the fewest points (each insertion costs about 0.3 ms at 10^4 facets, warm
+    starts and larger batches only added points). It stops when every facet below
+    U (1 - 4e-10) - tol is tight (then L >= U up to that slack), then refits the nearest
+    facets through their unshrunk vertices and returns the smallest support value found
+    (exact on a facet of P; within 4e-10 relative of the distance in any case). 0 when P
+    has a supporting half-space through (or beyond) the origin. ``seed_dirs`` (q, d):
+    extra initial support directions. ``full=True`` iterates until every facet is tight
+    (H = P up to the shrink).
     """
     dim = init_points.shape[1]
+    batch = batch or _BATCH
+    query = max(_QUERY, batch)
     tol = 1e-3 * _REL_TOL * max(scale, 1e-300)  # float64 round-off of support values
 
     def slack(v):
@@ -305,68 +429,65 @@ def expanding_polytope(
     if seed_dirs is not None and len(seed_dirs):
         axes = np.vstack([axes, seed_dirs / np.linalg.norm(seed_dirs, axis=1, keepdims=True)])
     h_ax, ax_pts = support(axes)
-    if np.any(h_ax <= tol):  # a coordinate half-space through the origin contains P
+    if np.any(h_ax <= tol):  # a half-space through the origin contains P
         return PolytopeResult(0.0, None, ax_pts, 0)
     upper = float(np.min(h_ax))
-    inner = _InnerHull(np.unique(ax_pts, axis=0), shrink=_SHRINK)
+    inner = _InnerHull(np.unique(ax_pts, axis=0), _SHRINK, scale)
     it = 0
-    try:
-        while inner.hull is None:  # the axis support points do not span R^d yet
-            it += 1
-            h, sp = support(_fibonacci_dirs(4 * dim, dim, it))
-            if np.any(h <= tol):
-                return PolytopeResult(0.0, None, inner.points, it)
-            upper = min(upper, float(np.min(h)))
-            added = inner.add(np.vstack([sp, init_points]) if it == 1 else sp)
-            if it > 20 or (added == 0 and it > 2):
-                return PolytopeResult(0.0, None, inner.points, it)
-        stalls = 0
-        while it < max_iterations:
-            it += 1
-            hull = inner.hull
-            eq = hull.equations
-            offsets = -eq[:, -1]  # n . x <= offset inside
-            order = np.argsort(offsets)
-            lower = float(offsets[order[0]])
-            if not full and lower >= upper - slack(upper):
-                upper = min(upper, _refit(support, inner, order[:8], tol))
-                return PolytopeResult(upper if upper > tol else 0.0, hull, inner.points, it)
+    while not inner.ok:  # the support points do not span R^d yet
+        it += 1
+        h, sp = support(_fibonacci_dirs(4 * dim, dim, it))
+        if np.any(h <= tol):
+            return PolytopeResult(0.0, None, inner.points, it)
+        upper = min(upper, float(np.min(h)))
+        added = inner.add(np.vstack([sp, init_points]) if it == 1 else sp)
+        if it > 20 or (added == 0 and it > 2):
+            return PolytopeResult(0.0, None, inner.points, it)
+    stalls = 0
+    while it < max_iterations:
+        it += 1
+        F = inner.nfac
+        off = inner.offsets()
+        open_ = np.where(inner.tight[:F], np.inf, off)  # facets not yet found tight
+        cut = np.inf if full else upper - slack(upper)
+        nq = max(query, 64) if full else query
+        if nq == 1 or F <= nq:
+            sel = np.argsort(open_, kind="stable")[:nq]
+        else:
+            sel = np.argpartition(open_, nq - 1)[:nq]
+            sel = sel[np.argsort(open_[sel], kind="stable")]
+        sel = sel[open_[sel] < cut]
+        if len(sel) == 0:  # every facet below the upper bound is tight
             if full:
-                idx = order
-            else:
-                # distinct hyperplanes below the upper bound, nearest first (one facet of P
-                # may come as several simplices)
-                k = max(1, int(np.searchsorted(offsets[order], upper - slack(upper))))
-                cand = order[: min(k, max(64 * batch, 4096))]
-                _, first = np.unique(np.round(eq[cand] * 1e9), axis=0, return_index=True)
-                cand = cand[np.sort(first)]
-                # symmetric grasps: refine every facet tied with the nearest in one step
-                tied = int(np.sum(offsets[cand] <= lower + 1e-7 * abs(lower) + tol))
-                nb = min(max(batch, tied), _MAX_BATCH)
-                idx = _spread(hull.simplices, cand, nb) if _SPREAD else cand[:nb]
-            h, sp = support(eq[idx, :-1])
-            if np.any(h <= tol):  # P lies in a half-space n . x <= ~0: origin not inside
-                return PolytopeResult(0.0, hull, inner.points, it)
-            upper = min(upper, float(np.min(h)))
-            grow = h - offsets[idx] > slack(h)
-            if not np.any(grow):
-                if full:
-                    return PolytopeResult(lower if lower > tol else 0.0, hull, inner.points, it)
-                continue  # these facets are tight: the upper bound came down to them
-            if inner.add(sp[grow]) == 0:
-                # known points beyond a facet: a qhull precision artefact; rebuild with the
-                # next option set, and give the certified lower bound if it persists
-                stalls += 1
-                if stalls > 2:
-                    return PolytopeResult(lower if lower > tol else 0.0, hull, inner.points, it, exact=False)
-                inner._build(start=stalls)
-            if inner.hull is None:
-                return PolytopeResult(0.0, None, inner.points, it)
-        hull = inner.hull
-        d = float(np.min(-hull.equations[:, -1]))
-        return PolytopeResult(d if d > tol else 0.0, hull, inner.points, max_iterations, exact=False)
-    finally:
-        inner.close()
+                d = float(off.min())
+                return PolytopeResult(d if d > tol else 0.0, inner.view(), inner.points, it)
+            break
+        h, sp = support(inner.normals(sel))
+        if np.any(h <= tol):  # P lies in a half-space n . x <= ~0: origin not inside
+            return PolytopeResult(0.0, inner.view(), inner.points, it)
+        upper = min(upper, float(np.min(h)))
+        grow = h - off[sel] > slack(h)
+        inner.tight[sel[~grow]] = True
+        if not np.any(grow):
+            continue
+        new = sp[grow][: max(batch, 64) if full else batch]
+        if inner.add(new) == 0:
+            # known points beyond a facet: a precision artefact; rebuild with the next
+            # qhull option set, and give the certified lower bound if it persists
+            stalls += 1
+            if stalls > 2:
+                d = float(off.min())
+                return PolytopeResult(d if d > tol else 0.0, inner.view(), inner.points, it, exact=False)
+            inner.build(start=stalls)
+        if not inner.ok:
+            return PolytopeResult(0.0, None, inner.points, it)
+    else:
+        d = float(inner.offsets().min())
+        return PolytopeResult(d if d > tol else 0.0, inner.view(), inner.points, it, exact=False)
+    live = inner.live()
+    near = live[np.argsort(inner.offsets()[live], kind="stable")[:8]]
+    upper = min(upper, _refit(support, inner, near, tol))
+    return PolytopeResult(upper if upper > tol else 0.0, inner.view(), inner.points, it)
 
 
 def linf_polytope(W: np.ndarray, full: bool = False) -> PolytopeResult:

@@ -53,10 +53,18 @@ def epsilon_l1_qhull(W: np.ndarray) -> float:
 
 
 def epsilon_linf(W: np.ndarray) -> float:
-    """Exact epsilon of the Linf GWS (expanding polytope on the support function)."""
-    if epsilon_l1(W) <= 0.0:  # same closure condition as L1 (same positive span)
+    """Exact epsilon of the Linf GWS (expanding polytope on the support function).
+
+    Same closure condition as L1 (same positive span). eps_L1 >= eps_Linf / n, so a value
+    above n CLOSURE_TOL is closure already; only below that (or at 0, where the Linf GWS,
+    which contains the L1 GWS, has a supporting half-space through the origin) is the L1
+    epsilon needed."""
+    d = linf_polytope(W).distance
+    if d <= 0.0:
         return 0.0
-    return linf_polytope(W).distance
+    if d > W.shape[0] * CLOSURE_TOL * (1.0 + 1e-6):
+        return d
+    return d if epsilon_l1(W) > 0.0 else 0.0
 
 
 def epsilon_linf_explicit(W: np.ndarray) -> float:
