@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 from graspdebris.config import load_config  # noqa: E402
 from graspdebris.geometry.debris import file_sha256  # noqa: E402
 from graspdebris.robust.parallel import validate_top  # noqa: E402
-from graspdebris.robust.runner import run_jobs  # noqa: E402
+from graspdebris.robust.runner import pool_context, run_jobs  # noqa: E402
 from graspdebris.robust.sweep import load_plan_debris, make_jobs, prepare_hulls, run_job, strip_timing  # noqa: E402
 
 # 4-agent side formations on a rocket-body-like cylinder (r 1.5 m, 8 m along y), from the planner
@@ -88,6 +88,9 @@ def _timed(fn):
 
 def parallel_speedup(runs: int = 8, workers: int = 2, burn_window: float = 20.0, top: int = 4) -> dict:
     """Serial vs ``workers`` processes on a sweep of ``runs`` and on validate --top ``top``; prints a table."""
+    method = pool_context(("graspdebris.sim.validate",)).get_start_method()
+    print(f"worker processes start by {method}" + (" (the parent's imported modules are inherited)"
+                                                   if method == "fork" else " (each imports the simulator)"))
     cap = machine_capacity(workers)
     print(f"machine capacity: a pure CPU loop runs x{cap:.2f} faster on {workers} processes than on 1 "
           f"(ideal x{workers}; less when other work shares the cores)")
@@ -107,9 +110,10 @@ def parallel_speedup(runs: int = 8, workers: int = 2, burn_window: float = 20.0,
         s_top, s_tt = _timed(lambda: validate_top(plan, cfg, k, workers=1))
         p_top, p_tt = _timed(lambda: validate_top(plan, cfg, k, workers=workers))
         same_top = strip_timing(s_top["results"]) == strip_timing(p_top["results"])
-        print(f"validate --top {k}: serial {s_tt:6.1f} s, pool x{min(workers, k)} {p_tt:6.1f} s, "
-              f"speed-up x{s_tt / p_tt:4.2f}, results equal: {same_top}")
-    return {"capacity": cap, "sweep": {"runs": runs, "serial_s": s_t, "parallel_s": p_t, "speedup": s_t / p_t, "equal": same,
+        per_job = ", ".join(f"{r['sim']['wall_s']:.1f}" for r in s_top["results"])
+        print(f"validate --top {k} ({per_job} s per formation): serial {s_tt:6.1f} s, pool x{min(workers, k)} "
+              f"{p_tt:6.1f} s, speed-up x{s_tt / p_tt:4.2f} (target >= 1.7), results equal: {same_top}")
+    return {"capacity": cap, "start_method": method, "sweep": {"runs": runs, "serial_s": s_t, "parallel_s": p_t, "speedup": s_t / p_t, "equal": same,
                       "per_run_s": per_run},
             "validate_top": {"top": k, "serial_s": s_tt, "parallel_s": p_tt, "speedup": s_tt / p_tt,
                              "equal": same_top}}
@@ -124,6 +128,7 @@ def main():
     a = ap.parse_args()
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start")
     parallel_speedup(a.runs, a.workers, a.burn_window, a.top)
+    print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
 
 if __name__ == "__main__":
