@@ -382,6 +382,7 @@ class FormationSim:
         all_touched = bool(self.touched.all())  # fixed outside the approach
         lever_len = self._po + self.pad_r
         present = np.zeros(self.n, bool)
+        pads, rots, rates, t_norms = [], [], [], []  # per tick, hold mode (see _hold_metrics)
         m, d, K = self.m, self.d, self.K
         qc, imp = self._qc, self.impulse
         step = mujoco.mj_step
@@ -434,22 +435,23 @@ class FormationSim:
             self.last_thrust = T
             # measurements (state at the start of the tick)
             off = st["pad_b"] - self.hold_b  # pad vs its hold point, debris frame
-            slip = np.sqrt(np.einsum("nd,nd->n", off, off))
-            if not hold_mode:
-                slip = np.nan_to_num(slip)
-            ps.slip.append(slip)
             ps.times.append(tp)
-            c_rot = 0.5 * (float(np.einsum("ij,ij->", st["R_d"], R_ref)) - 1.0)  # cos of the angle
-            rot = math.degrees(math.acos(min(1.0, max(-1.0, c_rot))))
-            ps.rotation.append(rot)
-            if observer:  # debris vs the formation: the pads' fit, and the attitude the formation holds
-                ps.formation_rotation.append(max(_kabsch_deg(self.hold_b, st["pad_b"]), rot))
             ps.impulse_series.append(imp.copy())
-            ps.thrust_impulse_series.append(ps.thrust_impulse.copy())
-            w_d = st["w_d"]
-            rate = math.sqrt(float(w_d @ w_d))
-            if rate > ps.max_rate:
-                ps.max_rate = rate
+            slip = None
+            if hold_mode:  # the hold points stay put: slip, rotation, rate, thrust use at the phase end
+                pads.append(st["pad_b"])
+                rots.append(st["R_d"])
+                rates.append(st["w_d"])
+                t_norms.append(t_norm)
+            else:
+                slip = np.nan_to_num(np.sqrt(np.einsum("nd,nd->n", off, off)))
+                ps.slip.append(slip)
+                c_rot = 0.5 * (float(np.einsum("ij,ij->", st["R_d"], R_ref)) - 1.0)  # cos of the angle
+                ps.rotation.append(math.degrees(math.acos(min(1.0, max(-1.0, c_rot)))))
+                ps.thrust_impulse_series.append(ps.thrust_impulse.copy())
+                w_d = st["w_d"]
+                ps.max_rate = max(ps.max_rate, math.sqrt(float(w_d @ w_d)))
+                ps.thrust_impulse += t_norm * tick_dt
             ps.infeasible.append(not ok)
             if not ok:
                 ps.alloc_infeasible += 1
@@ -472,21 +474,42 @@ class FormationSim:
                 self._check(min(dmin, 0.0))
             if self.log is not None and (self.steps // K) % self.log_every == 0:
                 # log time = all simulated time so far (each disturbance test restarts the sim clock)
+                if slip is None:
+                    slip = np.sqrt(np.einsum("nd,nd->n", off, off))
                 self.log.add(self.steps * self.dt, name, st, T, self.contact_forces(), slip,
                              imp * self.dt / self.M, self.tmax)
-            ps.thrust_impulse += t_norm * tick_dt
             ps.ticks += 1
             for _ in range(K):
                 step(m, d)
                 imp += qc
             self.steps += K
             self.t += tick_dt
+        if pads:
+            self._hold_metrics(ps, pads, rots, rates, t_norms, R_ref, tick_dt, observer)
         ps.t1 = self.t
         if self.log is not None:
             self.log.span(name, log_t0, self.steps * self.dt)
         if self.alloc is not None:
             self.lp_by_phase[name] = self.lp_by_phase.get(name, 0) + self.alloc.solves - lp0
         return ps
+
+    def _hold_metrics(self, ps: PhaseStats, pads, rots, rates, t_norms, R_ref, tick_dt: float,
+                      observer: bool) -> None:
+        """A hold phase's per-tick measurements, all at once: slip (pad vs its hold point), debris
+        rotation vs R_ref, peak rate, formation rotation (observer), thrust impulse (sums tick by
+        tick, as the loop would: np.cumsum adds in order)."""
+        off = np.asarray(pads) - self.hold_b  # (k, n, 3)
+        ps.slip.extend(np.sqrt(np.einsum("knd,knd->kn", off, off)))
+        c_rot = 0.5 * (np.einsum("kij,ij->k", np.asarray(rots), R_ref) - 1.0)  # cos of the angle
+        rot = np.degrees(np.arccos(np.clip(c_rot, -1.0, 1.0)))
+        ps.rotation.extend(rot.tolist())
+        if observer:  # debris vs the formation: the pads' fit, and the attitude the formation holds
+            ps.formation_rotation.extend(max(_kabsch_deg(self.hold_b, p), r) for p, r in zip(pads, rot.tolist()))
+        w = np.asarray(rates)
+        ps.max_rate = max(ps.max_rate, float(np.sqrt(np.einsum("kd,kd->k", w, w).max())))
+        cum = np.cumsum(np.concatenate([ps.thrust_impulse[None], np.asarray(t_norms) * tick_dt]), axis=0)
+        ps.thrust_impulse_series.extend(cum[:-1])
+        ps.thrust_impulse = cum[-1].copy()
 
     # --- helpers for phases -----------------------------------------------------------
     def contact_impulse(self) -> np.ndarray:
