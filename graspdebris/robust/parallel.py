@@ -54,11 +54,52 @@ def validate_top(plan: dict, cfg, top: int, workers: int = 1, ray: str | None = 
         from .sweep import prepare_hulls
 
         prepare_hulls(load_plan_debris(plan, cfg, mesh_path), cfg)  # workers then hit the hull cache
-    jobs = [ValidateJob(plan, i, cfg.to_dict(), plan_path, mesh_path) for i in range(k)]
-    reports, backend = run_jobs(validate_job, jobs, workers=workers, ray=ray, on_result=on_result,
-                                preload=SIM_MODULES)
+    order = longest_first(plan, cfg, k) if k > 1 and (workers > 1 or ray is not None) else list(range(k))
+    jobs = [ValidateJob(plan, i, cfg.to_dict(), plan_path, mesh_path) for i in order]
+    cb = (lambda j, r: on_result(order[j], r)) if on_result else None
+    done, backend = run_jobs(validate_job, jobs, workers=workers, ray=ray, on_result=cb, preload=SIM_MODULES)
+    reports: list = [None] * k
+    for j, i in enumerate(order):
+        reports[i] = done[j]
     return {"version": TOP_VERSION, "plan": plan_path, "results": reports, "backend": backend.to_json(),
             "wall_s": time.perf_counter() - t0}
+
+
+def burn_seconds(plan: dict, cfg, k: int) -> list[float | None]:
+    """Simulated seconds of both burns of formations 0..k-1 (what sets a validation's cost:
+    the other phases last the same for every formation), from the plan's ``burn_forces``
+    max acceleration x ``[validate] burn_fraction``, capped by ``burn_window``; None where the
+    plan has no burn forces for a formation."""
+    from ..orbit import graveyard_altitude, hohmann
+
+    o, v = cfg["orbit"], cfg["validate"]
+    r1 = float(o["radius"])
+    hm = hohmann(r1, r1 + graveyard_altitude(o), float(o["mu"]))
+    window = float(v["burn_window"])
+    out: list[float | None] = []
+    for f in (plan.get("formations") or [])[:k]:
+        a_max = (f.get("burn_forces") or {}).get("max_acceleration") if isinstance(f, dict) else None
+        a = float(a_max) * float(v["burn_fraction"]) if isinstance(a_max, (int, float)) else 0.0
+        if not a > 0:
+            out.append(None)
+            continue
+        T = [dv / a for dv in (hm.dv1, hm.dv2)]
+        if window > 0:
+            T = [min(t, window) for t in T]
+        elif max(T) > float(v["max_burn_time"]):
+            T = [min(t, 60.0) for t in T]  # a failing overlong burn: a minute is simulated
+        out.append(float(sum(T)))
+    return out
+
+
+def longest_first(plan: dict, cfg, k: int) -> list[int]:
+    """Formations 0..k-1 in the order a pool should start them: longest burns first (fewer
+    workers idle at the end when the durations differ; full burns of formations of one plan
+    differ up to 2x), the plan's order among equals and when any estimate is missing."""
+    secs = burn_seconds(plan, cfg, k)
+    if len(secs) < k or any(s is None for s in secs):
+        return list(range(k))
+    return sorted(range(k), key=lambda i: -secs[i])
 
 
 def rerank(plan: dict, reports: list[dict]) -> dict:
