@@ -79,21 +79,31 @@ def l1_hull(W: np.ndarray) -> ConvexHull | None:
     return hull
 
 
-def linf_support(W: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Support of the Linf GWS. W : (n, k, 6), U : (q, 6) -> values (q,), points (q, 6).
+def linf_support_fn(W: np.ndarray) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """The support function of the Linf GWS of W (n, k, 6) as a callable U (q, 6) ->
+    (values (q,), points (q, 6)), with W's matrices prepared once.
 
     h(u) = sum_i max(0, max_j u . w_ij): the support of a Minkowski sum is the sum of the
-    summands' supports (one matrix product for all q directions)."""
+    summands' supports, and each summand conv({0} U W_i) is a row of k + 1 points, the
+    zero first (argmax takes the first maximum: no contribution on a tie with 0). One
+    matrix product serves all q directions."""
+    W = np.asarray(W, dtype=float)
     n, k, dim = W.shape
-    U = np.asarray(U, dtype=float)
-    dots = (U @ W.reshape(n * k, dim).T).reshape(len(U), n, k)
-    j = np.argmax(dots, axis=2)  # (q, n)
-    best = dots.max(axis=2)  # (q, n)
-    active = best > 0.0
-    chosen = W[np.arange(n)[None, :], j]  # (q, n, 6)
-    pts = np.einsum("qn,qnd->qd", active.astype(float), chosen)
-    vals = np.where(active, best, 0.0).sum(axis=1)
-    return vals, pts
+    Wz = np.concatenate([np.zeros((n, 1, dim)), W], axis=1).reshape(n * (k + 1), dim)
+    WzT = np.ascontiguousarray(Wz.T)
+    base = np.arange(n) * (k + 1)
+
+    def support(U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        dots = (np.asarray(U, dtype=float) @ WzT).reshape(len(U), n, k + 1)
+        j = dots.argmax(axis=2)  # (q, n)
+        return dots.max(axis=2).sum(axis=1), Wz[j + base].sum(axis=1)
+
+    return support
+
+
+def linf_support(W: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Support of the Linf GWS. W : (n, k, 6), U : (q, 6) -> values (q,), points (q, 6)."""
+    return linf_support_fn(W)(U)
 
 
 def linf_explicit_points(W: np.ndarray) -> np.ndarray:
@@ -168,9 +178,10 @@ class _InnerHull:
         self.d = d = pts.shape[1]
         self._keys = {p.tobytes() for p in pts}
         self.npts = len(pts)
-        self._P = np.zeros((max(64, 2 * len(pts)), d))  # shrunk points, capacity rows
-        self._X = np.zeros_like(self._P)  # exact points
-        self._P[: self.npts] = self._perturb(pts)
+        cap = max(64, 2 * len(pts))
+        self._P = np.ones((cap, d + 1))  # shrunk points (homogeneous: last column 1)
+        self._X = np.zeros((cap, d))  # exact points
+        self._P[: self.npts, :d] = self._perturb(pts)
         self._X[: self.npts] = pts
         self.eps = 2e-15 * max(scale, 1e-300)
         sub = np.array([[k for k in range(d) if k != l] for l in range(d)])
@@ -182,7 +193,7 @@ class _InnerHull:
 
     @property
     def points(self) -> np.ndarray:
-        return self._P[: self.npts]
+        return self._P[: self.npts, : self.d]
 
     @property
     def exact_points(self) -> np.ndarray:
@@ -220,7 +231,7 @@ class _InnerHull:
         self.V = np.array(hull.simplices, dtype=np.int64)
         self.N = np.array(hull.neighbors, dtype=np.int64)
         self.E = np.ascontiguousarray(hull.equations.T)
-        self.tight = np.zeros(len(self.V), dtype=bool)
+        self.open = -self.E[self.d].copy()  # offsets of the facets not yet found tight, else inf
         self.nfac = len(self.V)
         self.ndead = 0
         self.ok = True
@@ -230,26 +241,29 @@ class _InnerHull:
         sym = np.any(back == np.arange(self.nfac)[:, None, None], axis=2).all()
         keys_fit = 3 <= self.d and (self.d - 2) * self._BITS <= 62
         self.incremental = bool(sym) and keys_fit and not joggled
+        if self.incremental:
+            self._reserve(max(16384, 4 * self.nfac))  # room to grow (np.empty: cheap)
 
     def _reserve(self, extra: int) -> None:
-        cap = len(self.V)
-        if self.nfac + extra <= cap:
+        """Capacity for ``extra`` more facets (rows past ``nfac`` are never read)."""
+        F, cap = self.nfac, len(self.V)
+        if F + extra <= cap:
             return
-        pad = max(self.nfac + extra, 2 * cap) - cap
-        self.V = np.vstack([self.V, np.zeros((pad, self.d), dtype=np.int64)])
-        self.N = np.vstack([self.N, np.full((pad, self.d), -1, dtype=np.int64)])
-        dead = np.zeros((self.d + 1, pad))
-        dead[self.d] = -np.inf
-        self.E = np.ascontiguousarray(np.hstack([self.E, dead]))
-        self.tight = np.concatenate([self.tight, np.zeros(pad, dtype=bool)])
+        new = max(F + extra, 2 * cap)
+        V, N = np.empty((new, self.d), dtype=np.int64), np.empty((new, self.d), dtype=np.int64)
+        E, op = np.empty((self.d + 1, new)), np.empty(new)
+        V[:F], N[:F], E[:, :F], op[:F] = self.V[:F], self.N[:F], self.E[:, :F], self.open[:F]
+        self.V, self.N, self.E, self.open = V, N, E, op
 
     def _compact(self) -> None:
+        """Drop dead facets in place (the capacity stays)."""
         live = self.live()
+        L = len(live)
         ren = np.full(len(self.V), -1, dtype=np.int64)
-        ren[live] = np.arange(len(live))
-        self.V, self.N = self.V[live], ren[self.N[live]]
-        self.E, self.tight = np.ascontiguousarray(self.E[:, live]), self.tight[live]
-        self.nfac, self.ndead = len(live), 0
+        ren[live] = np.arange(L)
+        self.V[:L], self.N[:L] = self.V[live], ren[self.N[live]]
+        self.E[:, :L], self.open[:L] = self.E[:, live], self.open[live]
+        self.nfac, self.ndead = L, 0
 
     def live(self) -> np.ndarray:
         return np.flatnonzero(np.isfinite(self.E[self.d, : self.nfac]))
@@ -259,8 +273,7 @@ class _InnerHull:
         ``pi`` is the largest vertex id so far, so a new facet's sorted vertex row ends
         with it and its sub-ridges through it are that row less one of the first d - 1."""
         F, d = self.nfac, self.d
-        ph = np.append(self._P[pi], 1.0)
-        dist = ph @ self.E[:, :F]  # signed distances (dead facets: -inf)
+        dist = self._P[pi] @ self.E[:, :F]  # signed distances (dead facets: -inf)
         vf = np.flatnonzero(dist > self.eps)
         if len(vf) == 0:
             return
@@ -281,23 +294,26 @@ class _InnerHull:
             raise _HullError("degenerate new facet")
         # neighbours among the new facets: each sub-ridge through p is shared by two
         key = (newV[:, self._cols] << self._shifts).sum(axis=2).ravel()  # (m (d - 1),)
-        o = np.argsort(key, kind="stable")
+        o = np.argsort(key)
         ks = key[o]
         if np.any(ks[0::2] != ks[1::2]) or np.any(ks[1:-1:2] == ks[2::2]):
             raise _HullError("horizon is not a closed manifold")
-        self._reserve(m)
+        if F + m > len(self.V):
+            self._reserve(m)
         pos = np.argmax(self.N[g] == src[:, None], axis=1)
         self.N[g, pos] = F + ar  # the unseen neighbour now borders the new facet
         newN = np.empty((m, d), dtype=np.int64)
         newN[:, d - 1] = g
-        a1, a2 = o[0::2], o[1::2]
-        flat = newN.reshape(-1)
-        flat[(a1 // (d - 1)) * d + a1 % (d - 1)] = a2 // (d - 1) + F
-        flat[(a2 // (d - 1)) * d + a2 % (d - 1)] = a1 // (d - 1) + F
+        q1, r1 = np.divmod(o[0::2], d - 1)  # (facet, slot) of each sub-ridge pair
+        q2, r2 = np.divmod(o[1::2], d - 1)
+        newN[q1, r1] = q2 + F
+        newN[q2, r2] = q1 + F
         self.V[F : F + m] = newV
         self.N[F : F + m] = newN
-        self.E[:, F : F + m] = En / nn
-        self.tight[F : F + m] = False
+        En /= nn
+        self.E[:, F : F + m] = En
+        self.open[F : F + m] = -En[d]
+        self.open[vf] = np.inf
         self.E[:, vf] = 0.0
         self.E[d, vf] = -np.inf
         self.nfac += m
@@ -319,9 +335,9 @@ class _InnerHull:
         first, k = self.npts, len(fresh)
         if first + k > len(self._P):
             grow = max(first + k, 2 * len(self._P)) - len(self._P)
-            self._P = np.vstack([self._P, np.zeros((grow, self.d))])
+            self._P = np.vstack([self._P, np.ones((grow, self.d + 1))])
             self._X = np.vstack([self._X, np.zeros((grow, self.d))])
-        self._P[first : first + k] = self._perturb(fresh)
+        self._P[first : first + k, : self.d] = self._perturb(fresh)
         self._X[first : first + k] = fresh
         self.npts += k
         if not self.ok or not self.incremental or self.npts >= (1 << self._BITS):
@@ -360,24 +376,24 @@ def descent_directions(support, dim: int, starts: int = 48, steps: int = 60, see
     return best_u[np.argsort(best_h)]
 
 
-def _refit(support, inner: _InnerHull, facets: np.ndarray, tol: float) -> float:
-    """Upper bounds from the exact (unshrunk) hyperplanes of the given facets: min over
-    them of h(n) with n the unit normal through the facet's unshrunk vertices (inf if none
-    is well defined). On a facet of P this is its exact offset."""
-    if len(facets) == 0:
-        return np.inf
+def _refit(support, inner: _InnerHull, facets: np.ndarray, tol: float):
+    """The exact (unshrunk) hyperplanes of the given facets, n the unit normal through a
+    facet's unshrunk vertices, and the support along them: (h(n) (f,), support points
+    (f, d), gaps h(n) - n . x_vertex (f,)), for the facets where n is well defined. On a
+    facet of P, h(n) is its exact offset and the gap is round-off."""
     X = inner.exact_points[inner.V[facets]]  # (f, d, d)
-    ok = np.abs(np.linalg.det(X)) > 1e-14 * np.abs(X).max(axis=(1, 2)) ** X.shape[1]
-    if not np.any(ok):
-        return np.inf
-    n = np.linalg.solve(X[ok], np.ones((int(ok.sum()), X.shape[1], 1)))[..., 0]  # n . x = 1
+    d = inner.d
+    ok = np.abs(np.linalg.det(X)) > 1e-14 * np.abs(X).max(axis=(1, 2)) ** d if len(X) else X[:, 0, 0] > 0
+    X = X[ok]
+    if len(X) == 0:
+        return np.zeros(0), np.zeros((0, d)), np.zeros(0)
+    n = np.linalg.solve(X, np.ones((len(X), d, 1)))[..., 0]  # n . x = 1 on the facet
     norm = np.linalg.norm(n, axis=1)
     good = np.isfinite(norm) & (norm > 0)
     if not np.any(good):
-        return np.inf
-    h, _ = support(n[good] / norm[good, None])
-    h = h[h > tol]
-    return float(h.min()) if len(h) else np.inf
+        return np.zeros(0), np.zeros((0, d)), np.zeros(0)
+    h, sp = support(n[good] / norm[good, None])
+    return h, sp, h - 1.0 / norm[good]
 
 
 _QUERY = 8  # facets queried per step (nearest open ones first; one support call)
@@ -410,9 +426,11 @@ def expanding_polytope(
     1) of the others (beneath-beyond, ``_InnerHull``): one point at a time, nearest facet
     first, adds the fewest points (each insertion costs about 0.3 ms at 10^4 facets, warm
     starts and larger batches only added points). It stops when every facet below
-    U (1 - 4e-10) - tol is tight (then L >= U up to that slack), then refits the nearest
-    facets through their unshrunk vertices and returns the smallest support value found
-    (exact on a facet of P; within 4e-10 relative of the distance in any case). 0 when P
+    U (1 - 4e-10) - tol is tight (then L >= U up to that slack). A polish follows: the
+    nearest facets are refitted through their unshrunk vertices, and a vertex of P beyond
+    such an exact hyperplane (missed within the slack) is inserted and the loop resumes
+    (at most 3 times). It returns the smallest support value found (exact on a facet of
+    P; within 4e-10 relative of the distance in any case). 0 when P
     has a supporting half-space through (or beyond) the origin. ``seed_dirs`` (q, d):
     extra initial support directions. ``full=True`` iterates until every facet is tight
     (H = P up to the shrink).
@@ -443,31 +461,44 @@ def expanding_polytope(
         added = inner.add(np.vstack([sp, init_points]) if it == 1 else sp)
         if it > 20 or (added == 0 and it > 2):
             return PolytopeResult(0.0, None, inner.points, it)
-    stalls = 0
+    stalls = polish = 0
     while it < max_iterations:
         it += 1
         F = inner.nfac
         off = inner.offsets()
-        open_ = np.where(inner.tight[:F], np.inf, off)  # facets not yet found tight
+        open_ = inner.open[:F]  # facets not yet found tight (else inf)
         cut = np.inf if full else upper - slack(upper)
         nq = max(query, 64) if full else query
-        if nq == 1 or F <= nq:
-            sel = np.argsort(open_, kind="stable")[:nq]
-        else:
-            sel = np.argpartition(open_, nq - 1)[:nq]
-            sel = sel[np.argsort(open_[sel], kind="stable")]
-        sel = sel[open_[sel] < cut]
+        sel = np.flatnonzero(open_ < cut)
+        if len(sel) > nq:
+            sel = sel[np.argpartition(open_[sel], nq - 1)[:nq]]
+        sel = sel[np.argsort(open_[sel], kind="stable")]
         if len(sel) == 0:  # every facet below the upper bound is tight
             if full:
                 d = float(off.min())
                 return PolytopeResult(d if d > tol else 0.0, inner.view(), inner.points, it)
+            # polish: the exact hyperplanes of the nearest facets; a vertex of P beyond
+            # one (within the shrink slack, so the loop let it pass) goes in, and the
+            # loop goes on: the nearest facets then lie on facets of P to round-off
+            live = inner.live()
+            near = live[np.argsort(off[live], kind="stable")[:8]]
+            hr, spr, gap = _refit(support, inner, near, tol)
+            hr_ok = hr > tol
+            if np.any(hr_ok):
+                upper = min(upper, float(hr[hr_ok].min()))
+            beyond = gap > tol
+            if polish < 3 and np.any(beyond) and inner.add(spr[beyond]) > 0:
+                polish += 1
+                if not inner.ok:
+                    return PolytopeResult(0.0, None, inner.points, it)
+                continue
             break
         h, sp = support(inner.normals(sel))
         if np.any(h <= tol):  # P lies in a half-space n . x <= ~0: origin not inside
             return PolytopeResult(0.0, inner.view(), inner.points, it)
         upper = min(upper, float(np.min(h)))
         grow = h - off[sel] > slack(h)
-        inner.tight[sel[~grow]] = True
+        inner.open[sel[~grow]] = np.inf
         if not np.any(grow):
             continue
         new = sp[grow][: max(batch, 64) if full else batch]
@@ -484,9 +515,6 @@ def expanding_polytope(
     else:
         d = float(inner.offsets().min())
         return PolytopeResult(d if d > tol else 0.0, inner.view(), inner.points, it, exact=False)
-    live = inner.live()
-    near = live[np.argsort(inner.offsets()[live], kind="stable")[:8]]
-    upper = min(upper, _refit(support, inner, near, tol))
     return PolytopeResult(upper if upper > tol else 0.0, inner.view(), inner.points, it)
 
 
@@ -495,9 +523,7 @@ def linf_polytope(W: np.ndarray, full: bool = False) -> PolytopeResult:
     init = W.reshape(-1, W.shape[-1])
     scale = float(np.abs(init).max()) * W.shape[0]
 
-    def support(U):
-        return linf_support(W, U)
-
+    support = linf_support_fn(W)
     seeds = None if full or not _WARM else descent_directions(support, init.shape[1])[:_WARM]
     return expanding_polytope(support, init, scale, full=full, seed_dirs=seeds)
 
@@ -507,8 +533,10 @@ def transformed_linf_polytope(W: np.ndarray, S: np.ndarray, shift: np.ndarray) -
     WS = W @ S.T
     s = S @ shift
 
+    base = linf_support_fn(WS)
+
     def support(U):
-        vals, pts = linf_support(WS, U)
+        vals, pts = base(U)
         return vals - U @ s, pts - s
 
     init = WS.reshape(-1, WS.shape[-1]) - s
