@@ -196,7 +196,7 @@ def _ramp(a: float, t_r: float, T: float | None, k_dv: float = 0.1):
         if T is not None and t_r > 0:
             r = min(r, max((T - t) / t_r, 0.0))
         corr = 0.0 if dv_meas is None or r <= 0 else k_dv * (ref(t) - float(dv_meas @ e))
-        corr = float(np.clip(corr, -0.05 * a, 0.05 * a))
+        corr = float(min(max(corr, -0.05 * a), 0.05 * a))  # np.clip, without its overhead per call
         return (a * r + corr) * e
 
     return f
@@ -289,6 +289,33 @@ def _burn_result(name, ps: PhaseStats, dv_target, a, T_tot, t_r, W, sim: Formati
     )
 
 
+def _window_settled(ps: PhaseStats, t_r: float, remaining: float, lim: dict) -> dict:
+    """Did a burn window's creep settle? The slip (per contact) and rotation rates over the third
+    and the fourth quarter of the window's settled part (after the ramp t_r): the extrapolation is
+    unsettled when a rate still changes by more than 10% between them and that change, carried
+    over the ``remaining`` unsimulated seconds, is more than 10% of the limit.
+    -> {"settled": bool, "slip_rate_m_s": [[q3, q4] per contact], "rotation_rate_deg_s": [q3, q4]}."""
+    times = np.asarray(ps.times, float)
+    slip = np.asarray(ps.slip, float).reshape(len(times), -1)
+    rot = np.asarray(ps.rotation, float)
+    if len(times) == 0:
+        return {"settled": True, "slip_rate_m_s": [], "rotation_rate_deg_s": [0.0, 0.0]}
+    t0, t1 = max(t_r, float(times[0])), float(times[-1])
+    q = [(times >= t0 + f * (t1 - t0)) & (times <= t0 + g * (t1 - t0)) for f, g in ((0.5, 0.75), (0.75, 1.0))]
+
+    def slope(mask, y):
+        return float(np.polyfit(times[mask], y[mask], 1)[0]) if mask.sum() >= 3 and np.ptp(times[mask]) > 0 else 0.0
+
+    def changing(r3, r4, limit):
+        d = abs(r4 - r3)
+        return d > 0.1 * max(abs(r3), abs(r4)) and d * remaining > 0.1 * limit
+
+    s_rates = [[slope(q[0], slip[:, i]), slope(q[1], slip[:, i])] for i in range(slip.shape[1])]
+    r_rates = [slope(q[0], rot), slope(q[1], rot)]
+    bad = any(changing(a, b, lim["slip_m"]) for a, b in s_rates) or changing(*r_rates, lim["rotation_deg"])
+    return {"settled": not bad, "slip_rate_m_s": s_rates, "rotation_rate_deg_s": r_rates}
+
+
 def _first_time(times, values, limit) -> float:
     idx = np.where(np.asarray(values) > limit)[0]
     return float(times[idx[0]]) if len(idx) else float(times[-1]) if len(times) else 0.0
@@ -369,6 +396,7 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
     dists: list[DisturbanceResult] = []
     coast: CoastResult | None = None
     images: list = []
+    windows: dict = {}  # burn name -> _window_settled (extrapolated burns)
     prop = np.zeros(n)
     completed = True
     snapshot_state = None
@@ -469,6 +497,8 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
             ps = sim.run_phase(name, W, "hold", accel=_ramp(a_burn, t_r, T_tot), f_min=fmin, R_ref=R_ref,
                                thrusting=True, rehold=True)
             b = _burn_result(name, ps, dv, a_burn, T_tot, t_r, W, sim, isp)
+            if b.extrapolated:  # the creep must have settled for its linear extrapolation to hold
+                windows[name] = _window_settled(ps, t_r, T_tot - W, lim)
             burns.append(b)
             prop += np.asarray(b.propellant_kg)
             _judge_burn(b, ps, lim, failures)
@@ -532,6 +562,11 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
     if any(b.extrapolated for b in burns):
         notes.append(f"burns simulated for burn_window = {float(v['burn_window']):g} s and extrapolated "
                      "(slip and rotation linearly, dv at the measured acceleration)")
+    unsettled = [k for k, w in windows.items() if not w["settled"]]
+    if unsettled:
+        notes.append(f"burn window of {', '.join(unsettled)} never settled (slip or rotation rate still changing "
+                     "between its last two quarters): the linear extrapolation is not reliable; use a longer "
+                     "burn_window or burn_window = 0")
     touched = np.where(np.isfinite(sim.touch_point_b), sim.touch_point_b, np.nan)
     contacts = []
     for i in range(n):
@@ -556,6 +591,8 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
         "hull_method": prep.hulls.method,
         "hull_cache_hit": bool(prep.hulls.cached),
         "burn_acceleration": a_burn,
+        # extrapolated burns: did the window's creep settle (rates over its last two quarters)?
+        "burn_windows": windows,
         "max_stack_acceleration": float(bf.max_acceleration),
         "orbit": {"radius": r1, "graveyard_altitude": float(graveyard_altitude(cfg["orbit"])),
                   "transfer_time_s": float(hm.transfer_time)},
