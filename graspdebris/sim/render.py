@@ -17,6 +17,8 @@ import numpy as np
 from ..errors import SimulationError
 
 _CTX: dict = {}
+# the label drawn on each ``validate --snapshot`` panel (names as run_validation gives them)
+SNAPSHOT_LABELS = {"contact": "at contact", "after_burn1": "after burn 1"}
 
 
 def _gl_context(width: int, height: int):
@@ -52,8 +54,9 @@ def check_gl() -> str:
 
 
 def render_scene(model: mujoco.MjModel, data: mujoco.MjData, size: float, width: int = 640, height: int = 480,
-                 azimuth: float = 135.0, elevation: float = -25.0) -> np.ndarray:
-    """(height, width, 3) uint8 picture of the scene, camera looking at the debris from ~2 sizes."""
+                 azimuth: float = 135.0, elevation: float = -25.0, label: str | None = None) -> np.ndarray:
+    """(height, width, 3) uint8 picture of the scene, camera looking at the debris from ~2 sizes;
+    ``label``: text in the top left corner (MuJoCo's overlay font)."""
     _gl_context(width, height)
     con = _CTX.get(("con", id(model)))
     if con is None:
@@ -71,6 +74,8 @@ def render_scene(model: mujoco.MjModel, data: mujoco.MjData, size: float, width:
     mujoco.mjv_updateScene(model, data, opt, None, cam, mujoco.mjtCatBit.mjCAT_ALL, scn)
     vp = mujoco.MjrRect(0, 0, width, height)
     mujoco.mjr_render(vp, scn, con)
+    if label:
+        mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_BIG, mujoco.mjtGridPos.mjGRID_TOPLEFT, vp, str(label), "", con)
     rgb = np.zeros((height, width, 3), np.uint8)
     mujoco.mjr_readPixels(rgb, None, vp, con)
     return np.flipud(rgb).copy()

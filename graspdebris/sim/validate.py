@@ -403,9 +403,9 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
 
     def render(name):
         if opt.snapshot:
-            from .render import render_scene
+            from .render import SNAPSHOT_LABELS, render_scene
 
-            images.append((name, render_scene(scene.model, sim.d, deb.size)))
+            images.append((name, render_scene(scene.model, sim.d, deb.size, label=SNAPSHOT_LABELS.get(name, name))))
 
     try:
         # 1. approach
