@@ -110,9 +110,7 @@ class Allocator:
     def __call__(self, force, torque, f_min: float, agent_accel=None) -> tuple[np.ndarray, bool]:
         """-> (forces (n, 3) body frame, feasible). Infeasible: the linear map's forces projected
         into the cones."""
-        w = np.empty(6)
-        w[:3] = force
-        w[3:] = torque
+        w = np.concatenate((force, torque))
         last = self._last
         if last is not None and last[1] == f_min:  # fast path: the linear map, if admissible
             d0 = w - last[0]
@@ -193,8 +191,7 @@ class Gains:
 
 def debris_torque_cmd(R_d, w_d, R_ref, inertia_b, g: Gains) -> np.ndarray:
     """PD torque (body frame) on the debris attitude towards R_ref; w_d in world."""
-    E = R_ref @ R_d.T
-    e = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])  # world
+    e = np.einsum("kij,ij->k", _VEE, R_ref @ R_d.T)  # world; 0.5 (E[2,1] - E[1,2], ...) bit for bit
     tau_w = -g.kd_datt * w_d + g.kp_datt * e
     return inertia_b @ (R_d.T @ tau_w)
 
@@ -225,7 +222,7 @@ def saturate(T: np.ndarray, tmax: float) -> tuple[np.ndarray, np.ndarray]:
 
 def saturate_norm(T: np.ndarray, tmax: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`saturate`, also returning the saturated thrust magnitudes (n,)."""
-    norm = np.linalg.norm(T, axis=1)
+    norm = np.sqrt((T * T).sum(axis=1))  # what np.linalg.norm(T, axis=1) computes, without its checks
     lim = tmax * (1 + 1e-9)
     if not norm.max() > lim:  # nothing clipped (the usual case): no copy
         return T, norm > lim, norm
