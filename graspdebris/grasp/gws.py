@@ -203,6 +203,9 @@ class _InnerHull:
         """(nfac,) facet offsets, inf for dead facets."""
         return -self.E[self.d, : self.nfac]
 
+    def offsets_of(self, idx: np.ndarray) -> np.ndarray:
+        return -self.E[self.d, idx]
+
     def normals(self, idx: np.ndarray) -> np.ndarray:
         """(len(idx), d) unit outward normals of facets idx."""
         return self.E[: self.d, idx].T
@@ -465,7 +468,6 @@ def expanding_polytope(
     while it < max_iterations:
         it += 1
         F = inner.nfac
-        off = inner.offsets()
         open_ = inner.open[:F]  # facets not yet found tight (else inf)
         cut = np.inf if full else upper - slack(upper)
         nq = max(query, 64) if full else query
@@ -475,13 +477,13 @@ def expanding_polytope(
         sel = sel[np.argsort(open_[sel], kind="stable")]
         if len(sel) == 0:  # every facet below the upper bound is tight
             if full:
-                d = float(off.min())
+                d = float(inner.offsets().min())
                 return PolytopeResult(d if d > tol else 0.0, inner.view(), inner.points, it)
             # polish: the exact hyperplanes of the nearest facets; a vertex of P beyond
             # one (within the shrink slack, so the loop let it pass) goes in, and the
             # loop goes on: the nearest facets then lie on facets of P to round-off
             live = inner.live()
-            near = live[np.argsort(off[live], kind="stable")[:8]]
+            near = live[np.argsort(inner.offsets()[live], kind="stable")[:8]]
             hr, spr, gap = _refit(support, inner, near, tol)
             hr_ok = hr > tol
             if np.any(hr_ok):
@@ -497,7 +499,7 @@ def expanding_polytope(
         if np.any(h <= tol):  # P lies in a half-space n . x <= ~0: origin not inside
             return PolytopeResult(0.0, inner.view(), inner.points, it)
         upper = min(upper, float(np.min(h)))
-        grow = h - off[sel] > slack(h)
+        grow = h - inner.offsets_of(sel) > slack(h)
         inner.open[sel[~grow]] = np.inf
         if not np.any(grow):
             continue
@@ -507,7 +509,7 @@ def expanding_polytope(
             # qhull option set, and give the certified lower bound if it persists
             stalls += 1
             if stalls > 2:
-                d = float(off.min())
+                d = float(inner.offsets().min())
                 return PolytopeResult(d if d > tol else 0.0, inner.view(), inner.points, it, exact=False)
             inner.build(start=stalls)
         if not inner.ok:
