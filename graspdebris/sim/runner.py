@@ -430,7 +430,7 @@ class FormationSim:
                 # feedforward: cancel the torque of the pad's contact reaction about the agent's centre
                 f_c = T - ma * a_stack_ff if hold_mode else T
                 ff = cross(R_a[:, :, 2] * lever_len, f_c)
-                tq = tq + (ff if hold_mode and all_touched else np.where(self.touched[:, None], ff, 0.0))
+                tq += ff if hold_mode and all_touched else np.where(self.touched[:, None], ff, 0.0)
             self._apply(st, T, tq)
             self.last_thrust = T
             # measurements (state at the start of the tick)
@@ -444,7 +444,7 @@ class FormationSim:
                 rates.append(st["w_d"])
                 t_norms.append(t_norm)
             else:
-                slip = np.nan_to_num(np.sqrt(np.einsum("nd,nd->n", off, off)))
+                slip = np.nan_to_num(np.sqrt((off * off).sum(axis=1)))
                 ps.slip.append(slip)
                 c_rot = 0.5 * (float(np.einsum("ij,ij->", st["R_d"], R_ref)) - 1.0)  # cos of the angle
                 ps.rotation.append(math.degrees(math.acos(min(1.0, max(-1.0, c_rot)))))
@@ -475,7 +475,7 @@ class FormationSim:
             if self.log is not None and (self.steps // K) % self.log_every == 0:
                 # log time = all simulated time so far (each disturbance test restarts the sim clock)
                 if slip is None:
-                    slip = np.sqrt(np.einsum("nd,nd->n", off, off))
+                    slip = np.sqrt((off * off).sum(axis=1))
                 self.log.add(self.steps * self.dt, name, st, T, self.contact_forces(), slip,
                              imp * self.dt / self.M, self.tmax)
             ps.ticks += 1
@@ -499,7 +499,7 @@ class FormationSim:
         rotation vs R_ref, peak rate, formation rotation (observer), thrust impulse (sums tick by
         tick, as the loop would: np.cumsum adds in order)."""
         off = np.asarray(pads) - self.hold_b  # (k, n, 3)
-        ps.slip.extend(np.sqrt(np.einsum("knd,knd->kn", off, off)))
+        ps.slip.extend(np.sqrt((off * off).sum(axis=2)))  # np.linalg.norm's sum, bit for bit
         c_rot = 0.5 * (np.einsum("kij,ij->k", np.asarray(rots), R_ref) - 1.0)  # cos of the angle
         rot = np.degrees(np.arccos(np.clip(c_rot, -1.0, 1.0)))
         ps.rotation.extend(rot.tolist())
