@@ -1,6 +1,6 @@
 """Parallel validation speed-up: the same validations on 1 worker and on N worker processes.
 
-    python scripts/bench_parallel.py [--runs 8] [--workers 2] [--burn-window 20] [--top 4]
+    python scripts/bench_parallel.py [--runs 8] [--workers 2] [--burn-window 20] [--top 4] [--repeat 1] [--no-sweep]
 
 Measured in one run on this machine, wall clock including the process pool's start-up:
 * sweep: ``--runs`` sampled-error validations of one formation (``graspdebris sweep``);
@@ -86,11 +86,39 @@ def _timed(fn):
     return out, time.perf_counter() - t0
 
 
-def parallel_speedup(runs: int = 8, workers: int = 2, burn_window: float = 20.0, top: int = 4) -> dict:
-    """Serial vs ``workers`` processes on a sweep of ``runs`` and on validate --top ``top``; prints a table."""
+def _job_started(_):
+    import graspdebris.sim.validate  # noqa: F401 (what a validation job needs first)
+
+    return time.perf_counter()
+
+
+def pool_startup(method: str, workers: int) -> float:
+    """Seconds from handing ``workers`` jobs to a pool of that start method to the first job
+    running with the simulator imported (the parent has it imported, as after a serial run)."""
+    import graspdebris.robust.runner as runner
+    import multiprocessing as mp
+
+    saved = runner.pool_context
+    runner.pool_context = lambda preload=(): mp.get_context(method)
+    try:
+        t0 = time.perf_counter()
+        starts, _ = run_jobs(_job_started, list(range(workers)), workers=workers)
+    finally:
+        runner.pool_context = saved
+    return min(starts) - t0
+
+
+def parallel_speedup(runs: int = 8, workers: int = 2, burn_window: float = 20.0, top: int = 4,
+                     repeat: int = 1, sweep: bool = True) -> dict:
+    """Serial vs ``workers`` processes on a sweep of ``runs`` and on validate --top ``top``
+    (``repeat`` times, serial and pool alternating: the fastest of each counts); prints a table."""
+    import graspdebris.sim.validate  # noqa: F401 (warm parent, as for the serial baseline)
+
     method = pool_context(("graspdebris.sim.validate",)).get_start_method()
     print(f"worker processes start by {method}" + (" (the parent's imported modules are inherited)"
                                                    if method == "fork" else " (each imports the simulator)"))
+    ups = {m: pool_startup(m, workers) for m in ("fork", "spawn") if m in __import__("multiprocessing").get_all_start_methods()}
+    print("pool start-up to the first running job: " + ", ".join(f"{m} {t:.2f} s" for m, t in ups.items()))
     cap = machine_capacity(workers)
     print(f"machine capacity: a pure CPU loop runs x{cap:.2f} faster on {workers} processes than on 1 "
           f"(ideal x{workers}; less when other work shares the cores)")
@@ -98,25 +126,37 @@ def parallel_speedup(runs: int = 8, workers: int = 2, burn_window: float = 20.0,
         plan, cfg = bench_plan(Path(tmp), burn_window)
         debris = load_plan_debris(plan, cfg)
         prepare_hulls(debris, cfg)
-        jobs = make_jobs(plan, 0, cfg, debris, runs, seed=0)
-        (s_res, _), s_t = _timed(lambda: run_jobs(run_job, jobs, workers=1))
-        (p_res, p_back), p_t = _timed(lambda: run_jobs(run_job, jobs, workers=workers))
-        same = strip_timing(s_res) == strip_timing(p_res)
-        per_run = float(np.mean([r["wall_s"] for r in s_res]))
-        print(f"sweep, {runs} runs (burn window {burn_window:g} s, {per_run:.1f} s per run): serial {s_t:6.1f} s, "
-              f"{p_back.kind} x{p_back.workers} {p_t:6.1f} s, speed-up x{s_t / p_t:4.2f} (target >= 1.7), "
-              f"results equal: {same}")
+        out = {"capacity": cap, "start_method": method, "pool_startup_s": ups}
+        if sweep:
+            jobs = make_jobs(plan, 0, cfg, debris, runs, seed=0)
+            s_t = p_t = float("inf")
+            for _ in range(repeat):
+                (s_res, _), t = _timed(lambda: run_jobs(run_job, jobs, workers=1))
+                s_t = min(s_t, t)
+                (p_res, p_back), t = _timed(lambda: run_jobs(run_job, jobs, workers=workers))
+                p_t = min(p_t, t)
+            same = strip_timing(s_res) == strip_timing(p_res)
+            per_run = float(np.mean([r["wall_s"] for r in s_res]))
+            print(f"sweep, {runs} runs (burn window {burn_window:g} s, {per_run:.1f} s per run): serial {s_t:6.1f} s, "
+                  f"{p_back.kind} x{p_back.workers} {p_t:6.1f} s, speed-up x{s_t / p_t:4.2f} (target >= 1.7), "
+                  f"results equal: {same}")
+            out["sweep"] = {"runs": runs, "serial_s": s_t, "parallel_s": p_t, "speedup": s_t / p_t, "equal": same,
+                            "per_run_s": per_run}
         k = min(top, len(plan["formations"]))
-        s_top, s_tt = _timed(lambda: validate_top(plan, cfg, k, workers=1))
-        p_top, p_tt = _timed(lambda: validate_top(plan, cfg, k, workers=workers))
+        s_tt = p_tt = float("inf")
+        for _ in range(repeat):
+            s_top, t = _timed(lambda: validate_top(plan, cfg, k, workers=1))
+            s_tt = min(s_tt, t)
+            p_top, t = _timed(lambda: validate_top(plan, cfg, k, workers=workers))
+            p_tt = min(p_tt, t)
         same_top = strip_timing(s_top["results"]) == strip_timing(p_top["results"])
         per_job = ", ".join(f"{r['sim']['wall_s']:.1f}" for r in s_top["results"])
         print(f"validate --top {k} ({per_job} s per formation): serial {s_tt:6.1f} s, pool x{min(workers, k)} "
-              f"{p_tt:6.1f} s, speed-up x{s_tt / p_tt:4.2f} (target >= 1.7), results equal: {same_top}")
-    return {"capacity": cap, "start_method": method, "sweep": {"runs": runs, "serial_s": s_t, "parallel_s": p_t, "speedup": s_t / p_t, "equal": same,
-                      "per_run_s": per_run},
-            "validate_top": {"top": k, "serial_s": s_tt, "parallel_s": p_tt, "speedup": s_tt / p_tt,
-                             "equal": same_top}}
+              f"{p_tt:6.1f} s, speed-up x{s_tt / p_tt:4.2f} (target >= 1.7), results equal: {same_top}"
+              + (f" (fastest of {repeat})" if repeat > 1 else ""))
+        out["validate_top"] = {"top": k, "serial_s": s_tt, "parallel_s": p_tt, "speedup": s_tt / p_tt,
+                               "equal": same_top}
+    return out
 
 
 def main():
@@ -125,9 +165,11 @@ def main():
     ap.add_argument("--workers", type=int, default=2, help="worker processes")
     ap.add_argument("--burn-window", type=float, default=20.0, help="simulated seconds of each burn")
     ap.add_argument("--top", type=int, default=4, help="formations for validate --top")
+    ap.add_argument("--repeat", type=int, default=1, help="measure serial and pool this many times (fastest counts)")
+    ap.add_argument("--no-sweep", action="store_true", help="only validate --top")
     a = ap.parse_args()
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start")
-    parallel_speedup(a.runs, a.workers, a.burn_window, a.top)
+    parallel_speedup(a.runs, a.workers, a.burn_window, a.top, a.repeat, not a.no_sweep)
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
 
