@@ -23,6 +23,7 @@ from .runner import Backend, run_jobs
 from .stats import FactorRow, factor_table, wilson_interval
 
 SWEEP_VERSION = 1
+SETTLED_WINDOW = 20.0  # s of a burn before its ramp and dv catch-up have settled ([sweep] burn_window default)
 SIM_MODULES = ("graspdebris.sim.validate", "graspdebris.robust.truth")  # preloaded before forking
 
 # keyword -> failure kind, first match wins (the validation's failure strings name the criterion)
@@ -307,6 +308,10 @@ def format_sweep(res: SweepResult) -> str:
         f"  {res.backend.kind} x{res.backend.workers}, {res.wall_s:.1f} s, burn window {res.burn_window:g} s (extrapolated)"
         if res.burn_window > 0 else f"  {res.backend.kind} x{res.backend.workers}, {res.wall_s:.1f} s, full burns",
     ]
+    if 0 < res.burn_window < SETTLED_WINDOW:
+        lines.append(f"  note: burn window {res.burn_window:g} s < {SETTLED_WINDOW:g} s: slip and rotation are extrapolated "
+                     f"from the ramp's transient (a plan made before the default became {SETTLED_WINDOW:g} s carries the "
+                     f"old value: --config with [sweep] burn_window = {SETTLED_WINDOW:g})")
     if res.failure_kinds:
         lines.append("  failures by criterion: " + ", ".join(f"{k} {v}" for k, v in res.failure_kinds.items()))
     lines.append("which error drives failures (AUC > 0.5: larger error fails more; 0.5: no effect):")
