@@ -195,7 +195,7 @@ def main(argv=None) -> int:
 
     # 4. hard cases
     print("\nhard cases (exact Linf epsilon); x = time / median of random formations with")
-    print(f"the same contact count (3 and 5: the 4 and 6 medians), target <= 10 x")
+    print("the same contact count (3 and 5: the 4 and 6 medians), target <= 10 x")
     same = {3: 4, 4: 4, 5: 6, 6: 6, 7: 8, 8: 8}
     for name, W in hard_cases().items():
         e, dt = timed(M.epsilon_linf, W)

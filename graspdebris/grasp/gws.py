@@ -169,7 +169,7 @@ class _InnerHull:
     """
 
     _OPTIONS = ("Q12", "Qx Q12", "Q12 Q3 Q5", "QJ")
-    _BITS = 15  # vertex ids < 32768: a sub-ridge key (d - 2 ids besides the new one) fits int64
+    _NOKEY = np.iinfo(np.int64).max  # sub-ridge key of the slot of the new point (unpaired)
 
     def __init__(self, points: np.ndarray, shrink: float, scale: float, seed: int = 0):
         self._shrink = shrink
@@ -184,9 +184,10 @@ class _InnerHull:
         self._P[: self.npts, :d] = self._perturb(pts)
         self._X[: self.npts] = pts
         self.eps = 2e-15 * max(scale, 1e-300)
-        sub = np.array([[k for k in range(d) if k != l] for l in range(d)])
-        self._cols = sub[: d - 1, : d - 2]  # slots of a sub-ridge through the last vertex
-        self._shifts = (self._BITS * np.arange(max(d - 2, 0))).astype(np.int64)
+        # a sub-ridge's key: the sum of random 63-bit tags of its vertex ids (order-free,
+        # wrapping int64 sums; a collision would show as a key three times: a rebuild)
+        self._tag_rng = np.random.default_rng(seed + 1)
+        self._tag = self._tag_rng.integers(0, self._NOKEY, size=cap, dtype=np.int64)
         self.rebuilds = 0
         self.ok = False
         self.build()
@@ -242,8 +243,7 @@ class _InnerHull:
         # its neighbours' neighbour) on unjoggled points
         back = self.N[self.N]
         sym = np.any(back == np.arange(self.nfac)[:, None, None], axis=2).all()
-        keys_fit = 3 <= self.d and (self.d - 2) * self._BITS <= 62
-        self.incremental = bool(sym) and keys_fit and not joggled
+        self.incremental = bool(sym) and self.d >= 3 and not joggled
         if self.incremental:
             self._reserve(max(16384, 4 * self.nfac))  # room to grow (np.empty: cheap)
 
@@ -273,8 +273,9 @@ class _InnerHull:
 
     def _insert(self, pi: int) -> None:
         """Beneath-beyond step for point row ``pi`` (raises _HullError when inconsistent).
-        ``pi`` is the largest vertex id so far, so a new facet's sorted vertex row ends
-        with it and its sub-ridges through it are that row less one of the first d - 1."""
+        A new facet is a seen facet's row with the vertex across the horizon ridge
+        replaced by pi; its other d - 1 sub-ridges (the row less one slot) contain pi and
+        pair up among the new facets."""
         F, d = self.nfac, self.d
         dist = self._P[pi] @ self.E[:, :F]  # signed distances (dead facets: -inf)
         vf = np.flatnonzero(dist > self.eps)
@@ -288,17 +289,18 @@ class _InnerHull:
         src, g = vf[fh], nb[fh, ih]
         ar = np.arange(m)
         newV = self.V[src]
-        newV[ar, ih] = pi
-        newV.sort(axis=1)  # pi last: the neighbour across the ridge is opposite slot d - 1
+        newV[ar, ih] = pi  # the neighbour across the ridge, g, is opposite slot ih
         # hyperplane through ridge and p: dist_f E_g - dist_g E_f (dist_f > 0 >= dist_g)
         En = self.E[:, g] * dist[src] - self.E[:, src] * dist[g]
         nn = np.sqrt(np.einsum("im,im->m", En[:d], En[:d]))
         if not np.all(nn > 0):
             raise _HullError("degenerate new facet")
         # neighbours among the new facets: each sub-ridge through p is shared by two
-        key = (newV[:, self._cols] << self._shifts).sum(axis=2).ravel()  # (m (d - 1),)
-        o = np.argsort(key)
-        ks = key[o]
+        T = self._tag[newV]  # (m, d)
+        key = T.sum(axis=1)[:, None] - T  # (m, d): the facet less slot l
+        key[ar, ih] = self._NOKEY
+        o = np.argsort(key, axis=None)[: m * (d - 1)]  # the unpaired slots sort last
+        ks = key.ravel()[o]
         if np.any(ks[0::2] != ks[1::2]) or np.any(ks[1:-1:2] == ks[2::2]):
             raise _HullError("horizon is not a closed manifold")
         if F + m > len(self.V):
@@ -306,9 +308,9 @@ class _InnerHull:
         pos = np.argmax(self.N[g] == src[:, None], axis=1)
         self.N[g, pos] = F + ar  # the unseen neighbour now borders the new facet
         newN = np.empty((m, d), dtype=np.int64)
-        newN[:, d - 1] = g
-        q1, r1 = np.divmod(o[0::2], d - 1)  # (facet, slot) of each sub-ridge pair
-        q2, r2 = np.divmod(o[1::2], d - 1)
+        newN[ar, ih] = g
+        q1, r1 = np.divmod(o[0::2], d)  # (facet, slot) of each sub-ridge pair
+        q2, r2 = np.divmod(o[1::2], d)
         newN[q1, r1] = q2 + F
         newN[q2, r2] = q1 + F
         self.V[F : F + m] = newV
@@ -343,7 +345,10 @@ class _InnerHull:
         self._P[first : first + k, : self.d] = self._perturb(fresh)
         self._X[first : first + k] = fresh
         self.npts += k
-        if not self.ok or not self.incremental or self.npts >= (1 << self._BITS):
+        if len(self._tag) < len(self._P):
+            more = self._tag_rng.integers(0, self._NOKEY, size=len(self._P) - len(self._tag), dtype=np.int64)
+            self._tag = np.concatenate([self._tag, more])
+        if not self.ok or not self.incremental:
             self.build()
             return k
         try:
