@@ -82,6 +82,7 @@ class Prepared:
     planned_b: np.ndarray  # (n, 3) planned contacts, body frame
     normals_b: np.ndarray  # (n, 3) outward, body frame
     hull_offsets: np.ndarray  # (n,) m from the planned contact to the hull surface
+    hull_s: float = 0.0  # s of CoACD decomposition (0: the hulls came from the cache, or the mesh is convex)
 
 
 def load_plan_debris(plan: dict, cfg, mesh_path: str | None = None):
@@ -129,13 +130,15 @@ def check_formation(plan: dict, index: int, cfg, mesh_path: str | None = None):
 def prepare(plan: dict, index: int, cfg, mesh_path: str | None = None, use_cache: bool = True) -> Prepared:
     debris, pos, nrm = check_formation(plan, index, cfg, mesh_path)
     sc = cfg["sim"]
+    t_hull = time.perf_counter()
     hulls = decompose(debris.mesh, sc["coacd_threshold"], sc["coacd_max_hulls"], use_cache=use_cache)
+    hull_s = time.perf_counter() - t_hull if hulls.method == "coacd" and not hulls.cached else 0.0
     pb = debris.to_body(pos)
     nb = debris.dir_to_body(nrm)
     nb = nb / np.linalg.norm(nb, axis=1, keepdims=True)
     hull_pts, offs = _hull_points(debris, hulls, pb, nb)
     layout = layout_agents(hull_pts, nb, cfg["agents"])
-    return Prepared(debris, hulls, layout, pb, nb, offs)
+    return Prepared(debris, hulls, layout, pb, nb, offs, float(hull_s))
 
 
 def _hull_points(debris, hulls: Hulls, pb, nb):
@@ -583,6 +586,9 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
         "steps": int(sim.steps),
         "simulated_s": float(sim.steps * sim.dt),  # all phases and tests (each test restarts the clock)
         "wall_s": float(time.perf_counter() - wall0),
+        # of wall_s, the CoACD decomposition (cold cache; 0 on a cache hit or a convex mesh): the
+        # simulation took wall_s - hull_s
+        "hull_s": float(prep.hull_s),
         "control_rate": float(v["control_rate"]),
         "lp_solves": int(sim.alloc.solves) if sim.alloc else 0,
         "lp_solves_by_phase": dict(sim.lp_by_phase),
