@@ -12,9 +12,16 @@
 4. exact L1 formation evaluations per second (4 contacts x 8 edges, one core; target >= 500)
    against the former one-qhull path in the same run;
 5. how the acceleration objective ranks formations against Li-Sastry, Strandberg-Wahlberg
-   and epsilon (Spearman over random force-closure formations on LDEF).
+   and epsilon (Spearman over random force-closure formations on LDEF);
+6. (``--large``, issue 5) plan time and peak RSS of ``graspdebris plan --scenario
+   deep_space_1 --max-evaluations 400`` (4 agents, task objective) on the bundled Deep Space 1
+   (13.8k faces; target < 30 s) and on a ~100k-face subdivision of it built in a temp dir
+   (target < 60 s): each a fresh process (imports, mesh load and repair, candidates, search,
+   scoring, writing plan.json), timed wall-clock, peak RSS from its rusage.
 
 Run: python scripts/bench_planner.py [--quick] [--json out.json]
+     python scripts/bench_planner.py --brute-force   (part [2] only)
+     python scripts/bench_planner.py --large [--no-100k]   (part [6] only)
 """
 
 from __future__ import annotations
@@ -22,6 +29,8 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -30,13 +39,14 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from graspdebris.config import load_config
-from graspdebris.geometry import load_debris
-from graspdebris.planner.candidates import build_candidate_set, generate_candidates
-from graspdebris.planner.objectives import ExactObjective, HullSurrogate, Surrogate, candidate_wrenches
-from graspdebris.planner.plan import DISTINCT_FRACTION, run_search
-from graspdebris.planner.search import SearchSettings, random_formation, search
-from graspdebris.resources import data_dir
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout, not an older install
+from graspdebris.config import load_config  # noqa: E402
+from graspdebris.geometry import load_debris  # noqa: E402
+from graspdebris.planner.candidates import build_candidate_set, generate_candidates  # noqa: E402
+from graspdebris.planner.objectives import ExactObjective, HullSurrogate, Surrogate, candidate_wrenches  # noqa: E402
+from graspdebris.planner.plan import DISTINCT_FRACTION, run_search  # noqa: E402
+from graspdebris.planner.search import SearchSettings, random_formation, search  # noqa: E402
+from graspdebris.resources import data_dir  # noqa: E402
 
 TETRA = 0.343027
 
@@ -111,7 +121,7 @@ def brute_force_case(n_cands: int = 30) -> dict:
         t = time.perf_counter()
         r = search(c, make, settings, np.random.default_rng(seed), refine=None)
         runs.append({"seed": seed, "best": r.best[0].value, "seconds": time.perf_counter() - t,
-                     "evaluations": r.evaluations})
+                     "evaluations": r.evaluations, "pruned": r.pruned, "coarse": r.coarse})
     q = min(x["best"] for x in runs) / best if best else 0.0
     tr = max(x["seconds"] for x in runs) / t_brute
     return {"feasible_candidates": c.n_feasible, "combinations": n_combo, "brute_best": best,
@@ -232,14 +242,96 @@ def objective_rankings(n: int = 60) -> dict:
     return out
 
 
+ROOT = Path(__file__).resolve().parents[1]
+LARGE_TARGETS = {"deep_space_1": 30.0, "deep_space_1_100k": 60.0}  # s wall, 2-core machine
+
+
+def subdivided_ds1(path: Path) -> int:
+    """Deep Space 1 subdivided to ~100k faces (once everywhere, then every other face of the
+    first 30k again; the recipe of tests/unit/test_real_meshes.py) -> face count."""
+    from graspdebris.geometry import load_mesh
+
+    m = load_mesh(data_dir("models") / "debris" / "wikimedia_Deep_Space_1.stl")
+    v, f = trimesh.remesh.subdivide(m.vertices, m.faces)
+    v, f = trimesh.remesh.subdivide(v, f, face_index=np.arange(0, len(f), 2)[:15000])
+    trimesh.Trimesh(v, f).export(path)
+    return len(f)
+
+
+def timed_plan(mesh: Path | None, folder: Path, budget: int, name: str) -> dict:
+    """``graspdebris plan --scenario deep_space_1 [MESH]`` in a fresh process of this checkout:
+    wall time, peak RSS (the child's rusage), and the plan's search summary."""
+    out = folder / f"{name}.json"
+    cmd = [sys.executable, "-m", "graspdebris", "plan", *([str(mesh)] if mesh else []), "--scenario", "deep_space_1",
+           "--max-evaluations", str(budget), "--output", str(out), "--json"]
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    err = folder / f"{name}.err"
+    with open(err, "wb") as fe:
+        t = time.perf_counter()
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=fe, env=env, cwd=str(ROOT))
+        _, status, ru = os.wait4(p.pid, 0)
+        wall = time.perf_counter() - t
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed: {err.read_text()[-500:]}")
+    plan = json.loads(out.read_text())
+    s = plan["search"]
+    return {"case": name, "wall_s": wall, "peak_rss_mb": ru.ru_maxrss / 1024, "plan_formations_s": s["seconds"],
+            "evaluations": s["evaluations"], "stopped": s["stopped"], "feasible_candidates": s["feasible_candidates"],
+            "refined_candidates": s["refined_candidates"], "best_objective": s["objective_values"][0],
+            "target_s": LARGE_TARGETS[name], "pass": wall < LARGE_TARGETS[name]}
+
+
+def large_meshes(budget: int = 400, big: bool = True) -> list[dict]:
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        rows.append(timed_plan(None, folder, budget, "deep_space_1"))
+        print_large(rows[-1])
+        if big:
+            mesh = folder / "ds1_100k.stl"
+            faces = subdivided_ds1(mesh)
+            rows.append(dict(timed_plan(mesh, folder, budget, "deep_space_1_100k"), faces=faces))
+            print_large(rows[-1])
+    return rows
+
+
+def print_large(r: dict) -> None:
+    faces = f" ({r['faces']} faces)" if "faces" in r else ""
+    print(f"[6] plan {r['case']}{faces}: {r['wall_s']:.1f} s wall (target < {r['target_s']:.0f} s, "
+          f"x{r['wall_s'] / r['target_s']:.2f} of it), peak RSS {r['peak_rss_mb']:.0f} MB; plan_formations "
+          f"{r['plan_formations_s']:.1f} s, {r['evaluations']} exact evals ({r['stopped']}), "
+          f"{r['feasible_candidates']} feasible + {r['refined_candidates']} refined candidates, best objective "
+          f"{r['best_objective']:.4f} {'PASS' if r['pass'] else 'FAIL'}", flush=True)
+
+
+def print_brute(b: dict) -> None:
+    runs = ", ".join(f"{x['best']:.6f} in {x['seconds']:.2f} s ({x['evaluations']} evals)" for x in b["planner_runs"])
+    print(f"[2] 30 candidates ({b['feasible_candidates']} feasible, {b['combinations']} spaced 4-sets): brute "
+          f"{b['brute_best']:.6f} in {b['brute_seconds']:.1f} s; planner seeds 1-3: {runs}: worst quality "
+          f"{b['worst_quality_ratio']:.4f}, worst time 1/{1 / b['worst_time_ratio']:.1f} "
+          f"{'PASS' if b['pass'] else 'FAIL'}", flush=True)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="smaller budgets, one seed")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--throughput", action="store_true", help="only the throughput part [4]")
+    ap.add_argument("--brute-force", action="store_true", help="only the brute-force part [2]")
+    ap.add_argument("--large", action="store_true", help="only part [6]: plan time on Deep Space 1 and 100k faces")
+    ap.add_argument("--no-100k", action="store_true", help="with --large: skip the 100k-face mesh")
     args = ap.parse_args()
     q = args.quick
     out: dict = {}
+    if args.brute_force or args.large:
+        if args.brute_force:
+            out["brute_force"] = b = brute_force_case()
+            print_brute(b)
+        if args.large:
+            out["large"] = large_meshes(big=not args.no_100k)
+        if args.json:
+            args.json.write_text(json.dumps(out, indent=2, default=float))
+        return 0
     if args.throughput:
         out["throughput"] = t = l1_throughput()
         print_throughput(t)
@@ -252,11 +344,7 @@ def main() -> int:
         print(f"[1] sphere epsilon_l1 {s['epsilon_l1']:.6f} = {s['ratio_to_tetrahedron']:.4f} x 0.343027 "
               f"({s['evaluations']} exact evals, {s['seconds']:.1f} s) {'PASS' if s['pass'] else 'FAIL'}", flush=True)
         out["brute_force"] = b = brute_force_case()
-        runs = ", ".join(f"{x['best']:.6f} in {x['seconds']:.2f} s ({x['evaluations']} evals)" for x in b["planner_runs"])
-        print(f"[2] 30 candidates ({b['feasible_candidates']} feasible, {b['combinations']} spaced 4-sets): brute "
-              f"{b['brute_best']:.6f} in {b['brute_seconds']:.1f} s; planner seeds 1-3: {runs}: worst quality "
-              f"{b['worst_quality_ratio']:.4f}, worst time 1/{1 / b['worst_time_ratio']:.1f} "
-              f"{'PASS' if b['pass'] else 'FAIL'}", flush=True)
+        print_brute(b)
         meshes = {"ldef": (data_dir("models") / "debris" / "orbiter_LDEF.obj", data_dir("configs") / "ldef.toml", {})}
         for name, (p, extra) in procedural_meshes(folder).items():
             meshes[name] = (p, None, extra)

@@ -222,59 +222,72 @@ class SupportBound:
 
     @staticmethod
     def _g(WS: np.ndarray, s: np.ndarray, gws: str, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """g(u) = h_WS(u) - u . s and a subgradient, for unit rows U (q, 6) -> (q,), (q, 6)."""
-        n, k, dim = WS.shape
-        D = (WS.reshape(-1, dim) @ U.T).reshape(n, k, len(U))  # (n, k, q)
-        j = D.argmax(axis=1)  # (n, q)
-        best = np.take_along_axis(D, j[:, None, :], axis=1)[:, 0, :]  # (n, q)
-        chosen = WS[np.arange(n)[:, None], j]  # (n, q, 6)
+        """g(u) = h_WS(u) - u . s and a subgradient of every formation along its own unit rows:
+        WS (B, n, k, 6), U (B, Q, 6) -> (B, Q), (B, Q, 6)."""
+        B, n, k, dim = WS.shape
+        Q = U.shape[1]
+        D = (WS.reshape(B, n * k, dim) @ U.transpose(0, 2, 1)).reshape(B, n, k, Q)
+        j = D.argmax(axis=2)  # (B, n, Q)
+        best = np.take_along_axis(D, j[:, :, None, :], axis=2)[:, :, 0, :]  # (B, n, Q)
+        chosen = WS[np.arange(B)[:, None, None], np.arange(n)[None, :, None], j]  # (B, n, Q, 6)
         if gws == "l1":
-            c = best.argmax(axis=0)
-            q = np.arange(len(U))
-            return best[c, q] - U @ s, chosen[c, q] - s
-        act = best > 0.0
-        return (best * act).sum(axis=0) - U @ s, (chosen * act[..., None]).sum(axis=0) - s
+            c = best.argmax(axis=1)  # (B, Q)
+            h = np.take_along_axis(best, c[:, None, :], axis=1)[:, 0, :]
+            p = np.take_along_axis(chosen, c[:, None, :, None], axis=1)[:, 0]
+        else:
+            act = best > 0.0
+            h = (best * act).sum(axis=1)
+            p = (chosen * act[..., None]).sum(axis=1)
+        return h - U @ s, p - s
 
-    def _descend(self, t: int, idx: np.ndarray, warm, starts: int, steps: int) -> tuple[float, np.ndarray]:
-        """(smallest g found, the directions (<= 8, 6) with the smallest g, best first)."""
+    def _descend(self, t: int, forms: np.ndarray, warm, starts: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """For formations forms (B, n): (smallest g found (B,), the directions (B, <= 8, 6)
+        with the smallest g, best first). All formations descend together (one array op per
+        step): a local search bounds all its moves in about the time of one."""
         w, gws, WS_all, s, A, T, Zs = self.terms[t]
-        WS = WS_all[idx]
-        h0 = (T[idx].max(axis=0) if gws == "l1" else T[idx].sum(axis=0)) - Zs
-        U = self.Z[np.argsort(h0, kind="stable")[:starts]]
+        WS = WS_all[forms]  # (B, n, k, 6)
+        Tf = T[forms]  # (B, n, q)
+        h0 = (Tf.max(axis=1) if gws == "l1" else Tf.sum(axis=1)) - Zs  # (B, q)
+        U = self.Z[np.argsort(h0, axis=1, kind="stable")[:, :starts]]  # (B, starts, 6)
         if warm is not None and len(warm):
             W = np.asarray(warm, dtype=float)
-            U = np.vstack([W / np.linalg.norm(W, axis=1, keepdims=True), U])
-        R = float(h0.min())
+            W = W / np.linalg.norm(W, axis=1, keepdims=True)
+            U = np.concatenate([np.broadcast_to(W, (len(forms),) + W.shape), U], axis=1)
         g, p = self._g(WS, s, gws, U)
         best_g, best_u = g.copy(), U.copy()
         for k in range(steps):
-            grad = p - g[:, None] * U  # tangential part of the subgradient on the sphere
-            gn = np.sqrt(np.einsum("ij,ij->i", grad, grad))[:, None]
+            grad = p - g[..., None] * U  # tangential part of the subgradient on the sphere
+            gn = np.sqrt(np.einsum("bqi,bqi->bq", grad, grad))[..., None]
             U = U - (0.3 / (1.0 + 0.15 * k)) * grad / np.maximum(gn, 1e-300) * np.minimum(1.0, gn)
-            U /= np.sqrt(np.einsum("ij,ij->i", U, U))[:, None]
+            U /= np.sqrt(np.einsum("bqi,bqi->bq", U, U))[..., None]
             g, p = self._g(WS, s, gws, U)
             better = g < best_g
             best_g[better], best_u[better] = g[better], U[better]
-        R = min(R, float(best_g.min()))
-        return R, best_u[np.argsort(best_g, kind="stable")[:8]]
+        R = np.minimum(h0.min(axis=1), best_g.min(axis=1))
+        order = np.argsort(best_g, axis=1, kind="stable")[:, :8]
+        return R, np.take_along_axis(best_u, order[..., None], axis=1)
 
-    def _value(self, t: int, R: float) -> float:
+    def _value(self, t: int, R: np.ndarray) -> np.ndarray:
         w, A = self.terms[t][0], self.terms[t][4]
-        if R <= 0.0:
-            return 0.0
-        R = R * (1.0 + _BOUND_INFLATE) + 1e-15
-        return w * float(np.sqrt(max(R * R - A, 0.0)))
+        Ri = R * (1.0 + _BOUND_INFLATE) + 1e-15
+        return np.where(R > 0.0, w * np.sqrt(np.maximum(Ri * Ri - A, 0.0)), 0.0)
 
-    def __call__(self, idx, warm=None) -> float:
+    def many(self, forms, warm=None) -> np.ndarray:
+        """Upper bounds of formations forms (B, n) -> (B,) (inf when not ``available``)."""
+        forms = np.atleast_2d(np.asarray(forms, dtype=int))
         if not self.available:
-            return float("inf")
-        idx = np.asarray(idx, dtype=int)
-        self.count += 1
-        total = 0.0
+            return np.full(len(forms), np.inf)
+        self.count += len(forms)
+        total = np.zeros(len(forms))
+        if len(forms) == 0:
+            return total
         for t in range(len(self.terms)):
-            R, _ = self._descend(t, idx, None if warm is None else warm[t], BOUND_STARTS, self.steps)
+            R, _ = self._descend(t, forms, None if warm is None else warm[t], BOUND_STARTS, self.steps)
             total += self._value(t, R)
         return total
+
+    def __call__(self, idx, warm=None) -> float:
+        return float(self.many(np.asarray(idx, dtype=int)[None], warm)[0])
 
     def critical_directions(self, idx, hint=None) -> list | None:
         """Per term, the directions (<= 8, 6) where formation ``idx``'s value is decided (a
@@ -282,8 +295,8 @@ class SupportBound:
         starts (e.g. its L1 nearest-facet normals) or None."""
         if not self.available:
             return None
-        idx = np.asarray(idx, dtype=int)
-        return [self._descend(t, idx, hint, CRITICAL_STARTS, 2 * self.steps)[1] for t in range(len(self.terms))]
+        idx = np.asarray(idx, dtype=int)[None]
+        return [self._descend(t, idx, hint, CRITICAL_STARTS, 2 * self.steps)[1][0] for t in range(len(self.terms))]
 
 
 def burn_forces(debris, pos_body, nrm_body, cfg):

@@ -43,7 +43,8 @@ GROUP_TRIES = 16  # then random moves of every agent at once
 MID_POOL = 300  # pool formations re-ranked by the middle stage (coarser-cone L1 hull)
 MID_MOVES = 24  # moves re-ranked by the middle stage before exact evaluation
 EXHAUSTIVE_LIMIT = 200_000  # at most this many spaced formations: the coarse stage scores them all
-EXHAUSTIVE_KEEP = 4000  # of those, the best by the coarse-direction surrogate get the full one
+EXHAUSTIVE_KEEP = 2000  # of those, the best by the coarse-direction surrogate get the full one (LDEF
+# 30-candidate sets: the full top 300 lie within the coarse top 1400)
 KICK_STALE_SMALL = 2  # idle kicks that end the search on a small set (else 2 x restarts)
 
 
@@ -410,13 +411,16 @@ class _ExactStage:
         order = order[:limit]
         bound = getattr(self.exact, "bound", None)
         prune = cur.closure and bound is not None and bound.available
-        warm = self._warm(cur, bound) if prune else None
+        skip = np.zeros(len(moves), dtype=bool)
+        if prune:  # bound every untried move at once (one batched descent)
+            todo = np.array([j for j in order if _key(moves[j]) not in self.cache], dtype=int)
+            if len(todo):
+                self.bounds += len(todo)
+                skip[todo] = bound.many(moves[todo], self._warm(cur, bound)) <= cur.value
         for j in order:
-            if prune and _key(moves[j]) not in self.cache:
-                self.bounds += 1
-                if bound(moves[j], warm) <= cur.value:
-                    self.pruned += 1  # certified: this move cannot beat the current formation
-                    continue
+            if skip[j]:
+                self.pruned += 1  # certified: this move cannot beat the current formation
+                continue
             e = self.evaluate(moves[j])
             if e is None:
                 return None, False
