@@ -161,7 +161,8 @@ class _InnerHull:
     it (a flat ridge, at most eps away from convex); an inconsistent step (an open horizon)
     rebuilds everything with qhull. Facets: rows of ``V`` (vertex ids into ``points``),
     ``N`` (the neighbour opposite each vertex), columns of ``E`` (d + 1, cap) = [u; -offset]
-    (unit outward normal u, u . x <= offset inside; dead columns are [0; -inf]).
+    (unit outward normal u, u . x <= offset inside; dead columns are [0; -inf]); ``open``
+    the offsets of the facets not yet found tight (inf for tight and dead ones).
 
     ``exact_points`` are the points as given; ``points`` are shrunk towards the origin by
     a random factor in [1 - shrink, 1] (they stay in P when 0 is in P, and leave the
