@@ -133,6 +133,7 @@ class FormationSim:
         self.dist_wrench = np.zeros(6)  # external disturbance on the debris (world)
         self.last_thrust = np.zeros((self.n, 3))
         self.last_force = np.zeros((self.n, 3))
+        self._last_fsum_M = np.zeros(3)  # last_force.sum(axis=0) / M, kept from the tick that set it
         self.last_a_stack = np.zeros(3)
         self._cw_debris = np.zeros(3)
         self._a_res = np.zeros(3)
@@ -318,7 +319,7 @@ class FormationSim:
         # acceleration to follow: 150 kg x 1 mm/s^2 of noise is 0.15 N on a lightly pressed pad)
         alpha = self.K * self.dt / (OBSERVER_TAU + self.K * self.dt)
         a_raw = self._qacc_lin - self._cw_debris
-        self._a_res += alpha * (a_raw - self.last_force.sum(axis=0) / self.M - self._a_res)
+        self._a_res += alpha * (a_raw - self._last_fsum_M - self._a_res)
         F_w = self.M * a_w
         if pos_ref is not None:
             F_w = F_w - self.M * (g.kp_dpos * (st["p_d"] - pos_ref) + g.kd_dpos * st["v_d"])
@@ -335,8 +336,10 @@ class FormationSim:
             tau_b = tau_b - self.tau_ext
         f_b, ok = self.alloc(R_d.T @ F_w, tau_b, f_min, R_d.T @ a_w)
         f_w = f_b @ R_d.T
+        fsum = f_w.sum(axis=0)
+        self._last_fsum_M = fsum / self.M
         # observer: the debris should move as commanded (contacts + estimated external force)
-        a_stack = (f_w.sum(axis=0) + self.f_ext) / self.M if observer else f_w.sum(axis=0) / self.M + self._a_res
+        a_stack = (fsum + self.f_ext) / self.M if observer else self._last_fsum_M + self._a_res
         Fh = hold_force(st["pad_b"], st["vrel"], self.hold_b, self.normal_b, R_d, self.ma, g)
         self.last_force = f_w
         self.last_a_stack = a_stack
@@ -554,6 +557,7 @@ class FormationSim:
         self.tau_ext[:] = 0.0
         self._a_res[:] = 0.0
         self.last_force[:] = 0.0
+        self._last_fsum_M = np.zeros(3)
         if self.alloc is not None:
             self.alloc._last = last
 
