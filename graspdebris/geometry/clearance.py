@@ -16,13 +16,96 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def surface_distance(mesh: trimesh.Trimesh, points) -> tuple[np.ndarray, np.ndarray]:
-    """Unsigned distance from points (n, 3) to the surface -> (distance (n,), triangle (n,))."""
+def closest_point_bounded(mesh: trimesh.Trimesh, points, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``trimesh.proximity.closest_point`` given an upper bound of each point's distance.
+
+    points : (n, 3); upper : (n,) distances known to be >= the distance to the surface (e.g.
+    to one face). trimesh bounds each query box by the nearest vertex, which on big faces
+    (a 1 m panel under a pad ring) is far: thousands of candidate triangles per point. Here
+    the box is the bound (+ trimesh's merge tolerance), so a point near the surface meets a
+    few; the closest point is the same (any triangle outside the box is farther than the
+    bound). Among faces equidistant within trimesh's merge tolerance (a closest point on a
+    shared edge or vertex) the one whose normal faces the point most is taken: trimesh's
+    rule, applied to all of them (trimesh looks at its two nearest in argsort order, which
+    is arbitrary for three or more). Everything is vectorised. Returns (closest (n, 3), distance (n,),
+    triangle (n,)).
+    """
+    from trimesh.constants import tol
+    from trimesh.triangles import closest_point as tri_closest
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    n = len(pts)
+    if n == 0:
+        return np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=int)
+    r = np.asarray(upper, dtype=float).reshape(n)[:, None] + tol.merge
+    ids, counts = mesh.triangles_tree.intersection_v(pts - r, pts + r)
+    ids = np.asarray(ids, dtype=np.int64)
+    counts = np.asarray(counts, dtype=np.int64)
+    if np.any(counts == 0):  # a bound below the true distance: not a bound (round-off); trimesh
+        bad = np.flatnonzero(counts == 0)
+        c2, d2, t2 = trimesh.proximity.closest_point(mesh, pts[bad])
+        ok = np.flatnonzero(counts > 0)
+        close = np.zeros((n, 3))
+        dist = np.zeros(n)
+        tri = np.zeros(n, dtype=np.int64)
+        if len(ok):
+            c1, d1, t1 = closest_point_bounded(mesh, pts[ok], np.asarray(upper, dtype=float).reshape(n)[ok])
+            close[ok], dist[ok], tri[ok] = c1, d1, t1
+        close[bad], dist[bad], tri[bad] = c2, d2, t2
+        return close, dist, tri
+    owner = np.repeat(np.arange(n), counts)
+    triangles = mesh.triangles.view(np.ndarray)
+    q = tri_closest(triangles[ids], pts[owner])
+    vec = pts[owner] - q
+    d2 = np.einsum("ij,ij->i", vec, vec)
+    order = np.lexsort((d2, owner))  # by point, then distance (stable: rtree order on ties)
+    start = np.cumsum(counts) - counts
+    first = order[start]
+    result_tri = ids[first].copy()
+    result_d2 = d2[first].copy()
+    result_close = q[first].copy()
+    # equidistant faces (the closest point on a shared edge or vertex): the one whose normal
+    # faces the point most, as trimesh decides between its two nearest
+    best = d2[first][owner]
+    tie = (d2 - best < tol.merge) & (best > tol.merge)
+    multi = np.bincount(owner[tie], minlength=n) > 1
+    tie &= multi[owner]
+    if np.any(tie):
+        j = np.flatnonzero(tie)
+        score = np.einsum("ij,ij->i", mesh.face_normals[ids[j]], vec[j]) / np.sqrt(d2[j])
+        pick = j[np.lexsort((j, -score, owner[j]))]  # per point: the highest score first
+        o = owner[pick]
+        keep = np.concatenate([[True], o[1:] != o[:-1]])
+        pick, o = pick[keep], o[keep]
+        result_tri[o] = ids[pick]
+        result_d2[o] = d2[pick]
+        result_close[o] = q[pick]
+    return result_close, np.sqrt(result_d2), result_tri
+
+
+def surface_distance(mesh: trimesh.Trimesh, points, upper=None) -> tuple[np.ndarray, np.ndarray]:
+    """Unsigned distance from points (n, 3) to the surface -> (distance (n,), triangle (n,)).
+    upper : (n,) known upper bounds of the distances (faster, same result) or None."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     if len(pts) == 0:
         return np.zeros(0), np.zeros(0, dtype=int)
-    _, dist, tri = trimesh.proximity.closest_point(mesh, pts)
+    if upper is not None:
+        _, dist, tri = closest_point_bounded(mesh, pts, upper)
+    else:
+        _, dist, tri = trimesh.proximity.closest_point(mesh, pts)
     return np.asarray(dist, dtype=float), np.asarray(tri, dtype=int)
+
+
+def face_distance(mesh: trimesh.Trimesh, points, faces) -> np.ndarray:
+    """Distance from each point (n, 3) to one given face (n,) of ``mesh`` -> (n,): an upper
+    bound of its distance to the surface."""
+    from trimesh.triangles import closest_point as tri_closest
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(pts) == 0:
+        return np.zeros(0)
+    q = tri_closest(mesh.triangles.view(np.ndarray)[np.asarray(faces, dtype=np.int64)], pts)
+    return np.linalg.norm(pts - q, axis=1)
 
 
 def ray_first_hit(mesh: trimesh.Trimesh, origins, directions) -> np.ndarray:
@@ -117,14 +200,17 @@ def tangent_ring(points, normals, radius: float, per_ring: int = 8, fractions=(0
     return p[:, None, :] + np.concatenate(rings, axis=1)
 
 
-def pad_support(mesh: trimesh.Trimesh, points, normals, pad_radius: float, per_ring: int = 8) -> tuple[np.ndarray, np.ndarray]:
+def pad_support(mesh: trimesh.Trimesh, points, normals, pad_radius: float, per_ring: int = 8,
+                faces=None) -> tuple[np.ndarray, np.ndarray]:
     """How flat the surface is under a pad of ``pad_radius`` at each contact.
 
     Ring points in the tangent plane (half and full pad radius) are projected onto the
     surface. Returns (max_angle_deg (n,), max_gap (n,)): the largest angle between the
     contact normal and the normal of a face under the pad, and the largest distance from a
     ring point to the surface (large where the pad overhangs an edge or the surface curves
-    away).
+    away). faces : (n,) the face each contact lies on, or None: with it the ring points'
+    distances to that face bound the closest-point queries (``closest_point_bounded``: the
+    same result, much faster on big faces).
     """
     p = np.asarray(points, dtype=float).reshape(-1, 3)
     n = _unit(np.asarray(normals, dtype=float).reshape(-1, 3))
@@ -132,7 +218,9 @@ def pad_support(mesh: trimesh.Trimesh, points, normals, pad_radius: float, per_r
         return np.zeros(0), np.zeros(0)
     ring = tangent_ring(p, n, pad_radius, per_ring)
     k = ring.shape[1]
-    dist, tri = surface_distance(mesh, ring.reshape(-1, 3))
+    pts = ring.reshape(-1, 3)
+    upper = None if faces is None else face_distance(mesh, pts, np.repeat(np.asarray(faces, dtype=np.int64), k))
+    dist, tri = surface_distance(mesh, pts, upper)
     fn = np.asarray(mesh.face_normals, dtype=float)[tri].reshape(len(p), k, 3)
     cosang = np.clip(np.einsum("nkd,nd->nk", fn, n), -1.0, 1.0)
     ang = np.degrees(np.arccos(cosang)).max(axis=1)

@@ -147,7 +147,7 @@ def contact_reasons(debris, positions, normals, agents_cfg: dict, keep_outs=(), 
     todo = np.where(reasons == "")[0]
     pad = float(agents_cfg["pad_radius"])
     max_ang = float(agents_cfg["max_pad_angle_deg"])
-    ang, gap = pad_support(mesh, p[todo], n[todo], pad)
+    ang, gap = pad_support(mesh, p[todo], n[todo], pad, faces=None if faces is None else np.asarray(faces)[todo])
     reasons[todo[ang > max_ang + 1e-9]] = "flatness"
     gap_tol = pad * np.tan(np.radians(max_ang)) + 1e-6 * debris.size
     reasons[todo[(ang <= max_ang + 1e-9) & (gap > gap_tol)]] = "overhang"
