@@ -84,7 +84,7 @@ def squeezed_sim(mesh_path, n_agents, mass, over=None):
     return sim, len(prep.hulls)
 
 
-def bench_scene(name, mesh_path, n_agents, mass, seconds, repeats=3):
+def bench_scene(name, mesh_path, n_agents, mass, seconds, repeats=5):
     """Best of ``repeats`` alternating runs of the full loop and of its physics-only replay (the
     machine is shared: the best run of each is the least disturbed one)."""
     sim, nh = squeezed_sim(mesh_path, n_agents, mass)
@@ -148,7 +148,7 @@ def bench_coacd():
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per measurement")
-    ap.add_argument("--repeats", type=int, default=3, help="alternating full/physics runs per scene (best of)")
+    ap.add_argument("--repeats", type=int, default=5, help="alternating full/physics runs per scene (best of)")
     ap.add_argument("--no-coacd", action="store_true", help="skip the cold CoACD run (about a minute)")
     ap.add_argument("--no-parallel", action="store_true", help="skip the parallel speed-up (scripts/bench_parallel.py)")
     a = ap.parse_args()
