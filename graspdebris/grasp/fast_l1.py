@@ -196,14 +196,29 @@ def support_table(W: np.ndarray, Z: np.ndarray, chunk: int = 64) -> np.ndarray:
     return out
 
 
+_LAST: tuple = (None, 0.0)  # (key, value) of the last formation: the exact objectives and
+# score ask epsilon_l1 of one W several times (closure test, then inside task_quality_linf)
+
+
+def _remember(W: np.ndarray, value: float) -> None:
+    global _LAST
+    _LAST = ((W.shape, W.tobytes()), value)  # one tuple, written atomically
+
+
 def fast_epsilon_l1(W: np.ndarray) -> float:
-    """W : (n, k, 6) -> exact L1 epsilon (``metrics.epsilon_l1``)."""
+    """W : (n, k, 6) -> exact L1 epsilon (``metrics.epsilon_l1``). The last value is
+    memoised (by the bytes of W)."""
     W = np.ascontiguousarray(W, dtype=float)
     P = W.reshape(-1, W.shape[-1])
     if W.ndim != 3:
         return hull_distance(l1_hull(W))
+    last = _LAST
+    if last[0] is not None and last[0][0] == W.shape and last[0][1] == W.tobytes():
+        return last[1]
     Z = _directions_cached(P.shape[1])
-    return epsilon_from_support(P, support_table(W, Z).max(axis=0), Z)
+    v = epsilon_from_support(P, support_table(W, Z).max(axis=0), Z)
+    _remember(W, v)
+    return v
 
 
 _Z_CACHE: dict = {}
@@ -237,4 +252,5 @@ class L1Evaluator:
         out: list = []
         v = epsilon_from_support(P, self.H[idx].max(axis=0), self.Z, out)
         self.last_directions = out[0] if (out and v > 0.0) else None
+        _remember(np.ascontiguousarray(self.W_all[idx]), v)  # the same bits as fast_epsilon_l1
         return v

@@ -157,3 +157,25 @@ def test_pruning_keeps_the_climb_and_saves_exact_evaluations(sphere_set, objecti
     assert i1 == i2 and v1 == v2
     assert p1 > 0 and p2 == 0
     assert n1 < n2
+
+
+def test_l1_memo_gives_the_same_bits_as_a_fresh_evaluation(sphere_set):
+    # L1Evaluator leaves its value for fast_epsilon_l1 (task_quality_linf asks it again): the
+    # memo must hold exactly what a fresh evaluation computes, and only for the same wrenches
+    import graspdebris.grasp.fast_l1 as fl
+
+    cfg, d, c, W = sphere_set
+    ev = fl.L1Evaluator(W)
+    rng = np.random.default_rng(11)
+    for _ in range(30):
+        f = random_formation(c.compatible, 4, rng)
+        v = ev(f)
+        memo = fl.fast_epsilon_l1(W[f])
+        fl._LAST = (None, 0.0)
+        fresh = fl.fast_epsilon_l1(W[f])
+        assert v == memo == fresh
+        other = random_formation(c.compatible, 4, rng)
+        fl._LAST = (None, 0.0)
+        want = fl.fast_epsilon_l1(W[other])
+        ev(f)
+        assert fl.fast_epsilon_l1(W[other]) == want  # a different W is computed, not recalled
