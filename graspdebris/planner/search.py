@@ -8,7 +8,8 @@
    that shift one agent to a neighbouring candidate (or, now and then, anywhere), then a
    steepest-ascent polish. Scored formations go into a pool.
 2. Middle: the pool's best are re-ranked by the objective's L1 analogue on a 4-edge cone
-   (objectives.HullSurrogate, about 1 ms); it also orders the moves of the local search.
+   (objectives.HullSurrogate, about 1 ms); it also orders the local-search moves that
+   the upper bound (below) has not ruled out.
 3. Fine: the best distinct formations of the pool are scored with the exact objective; an
    exact local search (first improvement, moves tried in surrogate order) climbs from the
    best of them in turn. A move is evaluated exactly only when a certified upper bound of
@@ -404,19 +405,22 @@ class _ExactStage:
         if len(moves) == 0:
             return None, True
         order = np.argsort(-self.surrogate.values(moves), kind="stable")
-        if self.mid is not None and self.mid.order_moves:  # re-rank the surrogate's best few by the middle stage
-            head = order[:MID_MOVES]
-            head = head[np.argsort(-self.mid.values(moves[head]), kind="stable")]
-            order = np.concatenate([head, order[MID_MOVES:]])
-        order = order[:limit]
         bound = getattr(self.exact, "bound", None)
         prune = cur.closure and bound is not None and bound.available
         skip = np.zeros(len(moves), dtype=bool)
-        if prune:  # bound every untried move at once (one batched descent)
-            todo = np.array([j for j in order if _key(moves[j]) not in self.cache], dtype=int)
+        if prune:  # bound every untried move of the head at once (one batched descent)
+            reach = order[: max(limit or len(order), MID_MOVES)]
+            todo = np.array([j for j in reach if _key(moves[j]) not in self.cache], dtype=int)
             if len(todo):
                 self.bounds += len(todo)
                 skip[todo] = bound.many(moves[todo], self._warm(cur, bound)) <= cur.value
+        if self.mid is not None and self.mid.order_moves:
+            # re-rank the surrogate's best few that can still improve by the middle stage
+            head = order[:MID_MOVES]
+            alive = head[~skip[head]]
+            alive = alive[np.argsort(-self.mid.values(moves[alive]), kind="stable")] if len(alive) else alive
+            order = np.concatenate([alive, head[skip[head]], order[MID_MOVES:]])
+        order = order[:limit]
         for j in order:
             if skip[j]:
                 self.pruned += 1  # certified: this move cannot beat the current formation
