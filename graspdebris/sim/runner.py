@@ -303,7 +303,8 @@ class FormationSim:
         """Shortest ``[validate] approach_time`` (s) that lets the agents arrive gently."""
         return self.approach_path_time(standoff) / 0.6
 
-    def _hold_cmd(self, st, a_w: np.ndarray, f_min: float, R_ref, pos_ref, observer: bool = False):
+    def _hold_cmd(self, st, a_w: np.ndarray, f_min: float, R_ref, pos_ref, observer: bool = False,
+                  present: np.ndarray | None = None):
         """Allocated contact forces + each agent's share of the stack acceleration + hold PD.
 
         Burns and coast: agents follow the debris' measured acceleration (relative navigation).
@@ -343,7 +344,14 @@ class FormationSim:
         Fh = hold_force(st["pad_b"], st["vrel"], self.hold_b, self.normal_b, R_d, self.ma, g)
         self.last_force = f_w
         self.last_a_stack = a_stack
-        return f_w + self.ma * a_stack[None] + Fh, ok
+        f_cmd = f_w
+        if present is not None and not present.all():
+            # a pad that bounced off carries no friction: its agent pushes back along the normal
+            # only (the allocated tangential force would fly it sideways, off its hold point)
+            n_w = self.normal_b @ R_d.T
+            f_n = np.einsum("nd,nd->n", f_w, n_w)[:, None] * n_w
+            f_cmd = np.where(present[:, None], f_w, f_n)
+        return f_cmd + self.ma * a_stack[None] + Fh, ok
 
     # --- stepping ---------------------------------------------------------------------
     def _check(self, dist_min: float) -> None:
@@ -424,7 +432,7 @@ class FormationSim:
                 self._cw_debris = self._cw(st)[0]
                 a_w = accel(tp, (imp - imp0) * self.dt / self.M) if accel is not None else zero3
                 fm = f_min(tp) if callable(f_min) else f_min
-                T, ok = self._hold_cmd(st, a_w, fm, R_ref, pos_ref, observer)
+                T, ok = self._hold_cmd(st, a_w, fm, R_ref, pos_ref, observer, present)
                 a_stack_ff = self.last_a_stack
             T, clipped, t_norm = saturate_norm(T, self.tmax)
             R_a = st["R_a"]

@@ -35,13 +35,13 @@ def hull_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("GRASPDEBRIS_CACHE", str(tmp_path))
 
 
-def _plan(over: dict):
+def _plan(over: dict, shift: float = 0.0):
     base = {"debris": {"mass": 9700.0}}
     for t, kv in over.items():
         base.setdefault(t, {}).update(kv)
     cfg = load_config(overrides=base)
     plan = Plan(str(LDEF), file_sha256(LDEF), "m", 1.0, cfg.to_dict(), 0, "task",
-                (Formation(np.array(POS), np.array(NRM)),)).to_json()
+                (Formation(np.array(POS) + shift, np.array(NRM)),)).to_json()
     return plan, cfg
 
 
@@ -68,6 +68,17 @@ def test_ldef_short_mission(hull_cache):
     assert all(b.extrapolated for b in rep.burns)
     assert 1000 < rep.burns[0].duration_s < 3000  # about 26 min at 0.8 x 3.5 mm/s^2
     assert len(rep.disturbance_tests) == 12
+
+
+@pytest.mark.parametrize("shift", [1e-9, 2e-9])
+def test_ldef_short_mission_is_not_chaotic(hull_cache, shift):
+    """Contacts moved by a nanometre: the same verdict. Before agents of bounced-off pads stopped
+    flying their allocated tangential force, both shifts failed (the +y pad chattered at its
+    0.5 N minimum and slid 7 cm, extrapolated, where the unshifted run slid 0.3 mm)."""
+    plan, cfg = _plan({"validate": {"burn_window": 20.0, "coast_window": 1.0, "disturbance_time": 0.5}}, shift)
+    rep = run_validation(plan, 0, cfg, ValidateOptions(disturbance=False)).report
+    _check_burns(rep)
+    assert max(b.max_slip_m for b in rep.burns) < 0.002
 
 
 @pytest.mark.slow
