@@ -180,6 +180,13 @@ def _touched_burn(sim: FormationSim, bf, mu, edges, mass, ag, margin, fmin, frac
     return fraction * a_max, a_touch
 
 
+# The dv loop may command up to this fraction of the burn acceleration on top of it: a stack whose
+# thrust falls short by a few % (the sweep's 5% per-agent thrust spread) still reaches its dv, as a
+# burn cut on measured dv does. At 5% a third of a cube formation's default sweep runs failed on dv
+# alone (full burns too); 15% stays inside the formation's margin (burn_fraction 0.8 x 1.15 < 1).
+DV_AUTHORITY = 0.15
+
+
 def _ramp(a: float, t_r: float, T: float | None, k_dv: float = 0.1):
     """Burn schedule: a ramped up (and down at T) over t_r, plus k_dv x the dv shortfall (1/s),
     so the measured dv tracks the schedule (a burn is cut on measured dv in practice)."""
@@ -199,7 +206,7 @@ def _ramp(a: float, t_r: float, T: float | None, k_dv: float = 0.1):
         if T is not None and t_r > 0:
             r = min(r, max((T - t) / t_r, 0.0))
         corr = 0.0 if dv_meas is None or r <= 0 else k_dv * (ref(t) - float(dv_meas @ e))
-        corr = float(min(max(corr, -0.05 * a), 0.05 * a))  # np.clip, without its overhead per call
+        corr = float(min(max(corr, -DV_AUTHORITY * a), DV_AUTHORITY * a))  # np.clip, without its overhead
         return (a * r + corr) * e
 
     return f
@@ -219,7 +226,7 @@ def _dv_flown_on(times, dv, dv_end: float, a: float, t_r: float, T: float, W: fl
     loop (``_ramp``) flown on to T, the stack answering the command with the gain g measured over
     the settled window (g = dv gained / commanded dv gained there; 1 when the model is exact).
     Extrapolating the window's mean acceleration instead carries the loop's catch-up after the
-    ramp (up to 5% of a, decaying over 1/k_dv = 10 s) over the whole burn: +1.2-1.7% on 100 s
+    ramp (up to DV_AUTHORITY x a, decaying over 1/k_dv = 10 s) over the whole burn: +1.2-1.7% on 100 s
     sweep burns from a 20 s window where the full burns were within 0.4%.
 
     times, dv : (k,) control tick times (s, burn clock) and measured dv along the burn axis

@@ -123,10 +123,11 @@ def test_truth_goes_through_the_options_hook_not_a_patch(cube_path):
 
 @pytest.mark.slow
 def test_good_cube_formation_holds_in_most_runs_under_the_default_spreads(cube_path):
-    """The default [sweep] spreads on a good formation: most runs hold. Measured 8/12 here (18/24
-    on seeds 0-23) and 27/40 with the whole default config; the failures are mostly dv: thrust
-    gain errors beyond the dv loop's 5% authority (full burns fail those runs by the same dv)."""
+    """The default [sweep] spreads on a good formation: most runs hold. Measured 11/12 here and
+    37/40 on 40 runs (with the dv loop's authority at 5% of the burn acceleration instead of
+    DV_AUTHORITY = 15%: 8/12 and 27/40, 12 of the 13 failures dv: thrust shortfalls the loop could
+    not make up; full burns failed those runs by the same dv)."""
     plan = make_plan(cube_path, CUBE_GOOD)
     res = run_sweep(plan, 0, sweep_config(plan), runs=12, seed=0, workers=2)
-    assert res.passed > res.runs / 2, res.failure_kinds
+    assert res.passed >= 0.75 * res.runs, res.failure_kinds
     assert set(res.failure_kinds) <= {"delta_v", "slip", "contact_lost", "rotation"}
