@@ -10,10 +10,16 @@ the exact Linf epsilon (expanding polytope) against GraspIt!'s explicit Minkowsk
 the same formations (median ratio; values compared to 1e-9 relative), per-metric times for
 4 and 6 contacts, the 6 and 8 contact Linf medians, and the hard cases (symmetric grasps
 with many facets at the same distance, nearly degenerate ones) against the 4-contact
-median.
+median. OpenBLAS runs on one thread here (set before numpy loads; override with
+OPENBLAS_NUM_THREADS): its second thread doubles the CPU time of the small products without
+shortening them, and the targets are per core.
 """
 
 from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
 import sys
@@ -26,7 +32,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from graspdebris.grasp import metrics as M
-from graspdebris.grasp import gws
+from graspdebris.grasp import fast_l1, gws
 from graspdebris.grasp.gws import linf_polytope
 from graspdebris.grasp.contacts import primitive_wrenches
 from graspdebris.task import debris_task
@@ -46,8 +52,9 @@ def sphere_formation(rng, n, mu=0.5, m=8):
 
 def timed(fn, *a):
     """CPU time of this process (robust to other load on a shared machine); cold: the
-    one-entry L1 hull cache is cleared first."""
+    one-entry L1 hull cache and the last-formation L1 memo are cleared first."""
     gws._L1_CACHE = (None, None)
+    fast_l1._LAST = (None, 0.0)
     t = time.process_time()
     v = fn(*a)
     return v, time.process_time() - t
@@ -198,7 +205,8 @@ def main(argv=None) -> int:
     print("the same contact count (3 and 5: the 4 and 6 medians), target <= 10 x")
     same = {3: 4, 4: 4, 5: 6, 6: 6, 7: 8, 8: 8}
     for name, W in hard_cases().items():
-        e, dt = timed(M.epsilon_linf, W)
+        runs = [timed(M.epsilon_linf, W) for _ in range(3)]  # one formation: median of 3 runs
+        e, dt = runs[0][0], float(np.median([r[1] for r in runs]))
         ref = med[same[W.shape[0]]]
         cert = "exact" if e == 0.0 or linf_polytope(W).exact else "lower bound"
         print(f"  {name:34s} eps {e:10.6f}   {dt * 1e3:8.1f} ms   {dt / ref:6.1f} x   {cert}")
