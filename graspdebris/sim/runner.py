@@ -395,7 +395,12 @@ class FormationSim:
         present = np.zeros(self.n, bool)
         pads, rots, rates, t_norms = [], [], [], []  # per tick, hold mode (see _hold_metrics)
         m, d, K = self.m, self.d, self.K
-        qc, imp = self._qc, self.impulse
+        imp = self.impulse
+        dd = self.s.debris_dof
+        qv_d = d.qvel[dd : dd + 3]  # views
+        xf_d = d.xfrc_applied[self.s.debris_body, :3]
+        m_dt = float(m.body_mass[self.s.debris_body]) / self.dt
+        v0 = np.zeros(3)
         step = mujoco.mj_step
         ma = self.ma
         for k in range(ticks):
@@ -406,8 +411,7 @@ class FormationSim:
                 self._apply(st, T, tq)
                 ps.times.append(tp)
                 ps.ticks += 1
-                for _ in range(K):
-                    step(m, d)
+                step(m, d, K)
                 self.steps += K
                 self.t += tick_dt
                 continue
@@ -490,9 +494,13 @@ class FormationSim:
                 self.log.add(self.steps * self.dt, name, st, T, self.contact_forces(), slip,
                              imp * self.dt / self.M, self.tmax)
             ps.ticks += 1
-            for _ in range(K):
-                step(m, d)
-                imp += qc
+            # K physics steps in one call; the contact force summed over them from the debris'
+            # momentum: with its centre of mass at the body origin, no damping and implicitfast,
+            # m (v_K - v_0) / dt = sum over the steps of (qfrc_constraint + the tick's constant
+            # xfrc_applied force) (tests/sim/test_runner_tick.py checks it against the per-step sum)
+            np.copyto(v0, qv_d)
+            step(m, d, K)
+            imp += m_dt * (qv_d - v0) - K * xf_d
             self.steps += K
             self.t += tick_dt
         if pads:

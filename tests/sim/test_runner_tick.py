@@ -95,3 +95,28 @@ def test_hold_phase_metrics_are_the_per_tick_formulas(squeezed):
     assert np.array_equal(ps.thrust_impulse, total)
     assert ps.max_rate == pytest.approx(max(np.linalg.norm(w) for _, _, w, _ in seen), rel=1e-12)
     assert ps.max_rate > 0 and max(ps.rotation) > 0 and max(map(np.max, ps.slip)) > 0
+
+
+def test_tick_impulse_from_momentum_equals_the_per_step_constraint_sum(squeezed):
+    """The runner sums the contact force on the debris over a tick's K steps from the debris'
+    momentum (one mj_step call for K steps); replaying the same tick step by step and summing
+    qfrc_constraint gives the same impulse (to 1e-9 relative, during a burn)."""
+    sim = squeezed
+    sim.run_phase("burn1", 0.5, "hold", accel=_ramp(0.03, 0.2, None), f_min=0.5, thrusting=True, rehold=True)
+    saved = sim.save()
+    imp0 = sim.impulse.copy()
+    sim.dist_wrench[:3] = (3.0, -2.0, 1.0)  # an external force on the debris too (N): it must not count
+    sim.run_phase("burn1", 0.02, "hold", accel=_ramp(0.03, 0.2, None), f_min=0.5, thrusting=True)  # one tick
+    fast = sim.impulse - imp0
+    assert sim.K > 1 and np.linalg.norm(fast) > 1.0 * sim.K  # a real push (N per step)
+    # the same tick by hand: same state, same applied forces, step by step
+    xfrc = sim.d.xfrc_applied.copy()
+    sim.restore(saved)
+    sim.d.xfrc_applied[:] = xfrc
+    dd = sim.s.debris_dof
+    slow = np.zeros(3)
+    for _ in range(sim.K):
+        mujoco.mj_step(sim.m, sim.d)
+        slow += sim.d.qfrc_constraint[dd : dd + 3]
+    sim.dist_wrench[:] = 0.0
+    assert np.allclose(fast, slow, rtol=1e-9, atol=0.0), (fast, slow)
