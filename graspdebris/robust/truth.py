@@ -46,6 +46,8 @@ def _truth_sim_class():
     class _TruthSim(FormationSim):
         """FormationSim whose physics holds ``truth`` (a truth_json dict)."""
 
+        edits_model = True  # the true debris mass and inertia must reach the dynamics
+
         def __init__(self, scene, debris, cfg, gains=None, log=None, *, truth: dict):
             self.truth = t = truth
             m = scene.model

@@ -66,10 +66,16 @@ class PhaseStats:
 
 
 class FormationSim:
+    edits_model = False  # a subclass that edits scene.model's masses before __init__ sets it
+
     def __init__(self, scene: Scene, debris, cfg, gains: Gains | None = None, log: LogBuffer | None = None):
         self.s = scene
         self.m = scene.model
         self.d = mujoco.MjData(self.m)
+        if self.edits_model:
+            # masses or inertias edited after compilation act only once the model's derived
+            # constants are recomputed (MuJoCo 4: without it the dynamics keep the compiled mass)
+            mujoco.mj_setConst(self.m, self.d)
         self.cfg = cfg
         self.g = gains or Gains()
         self.log = log

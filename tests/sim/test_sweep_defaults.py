@@ -121,12 +121,34 @@ def test_truth_goes_through_the_options_hook_not_a_patch(cube_path):
     assert slip(out) > 2 * slip(nominal)  # the physics got the low friction
 
 
+def test_true_debris_mass_reaches_the_dynamics(cube_path):
+    """A sweep run's heavier debris accelerates less under the same force: a = F / m_true. (MuJoCo
+    keeps the compiled mass until mj_setConst; before the fix this gave F / m_nominal.)"""
+    from graspdebris.sim.scene import compile_scene
+    from graspdebris.sim.validate import prepare
+    plan = make_plan(cube_path, CUBE_GOOD)
+    cfg = load_config(base=plan["config"])
+    debris = load_plan_debris(plan, cfg)
+    s = ErrorSample.nominal(4)
+    heavy = ErrorSample(s.placement_offset, 1.0, 1.25, s.com_offset, s.thrust_scale, s.pointing_axis,
+                        s.pointing_deg, s.start_delay)
+    truth = truth_json(debris, cfg, heavy)
+    prep = prepare(plan, 0, cfg)
+    sim = TruthSim(truth)(compile_scene(prep.debris, prep.hulls, prep.layout, cfg), prep.debris, cfg)
+    dd, b = sim.s.debris_dof, sim.s.debris_body
+    sim.d.xfrc_applied[b, :3] = (0.0, 100.0, 0.0)  # N, agents far off: no contact
+    sim_runner.mujoco.mj_step(sim.m, sim.d)
+    a = sim.d.qvel[dd + 1] / sim.dt
+    assert truth["mass"] == pytest.approx(1.25 * sim.M)
+    assert a == pytest.approx(100.0 / truth["mass"], rel=1e-6)
+
+
 @pytest.mark.slow
 def test_good_cube_formation_holds_in_most_runs_under_the_default_spreads(cube_path):
-    """The default [sweep] spreads on a good formation: most runs hold. Measured 11/12 here and
-    37/40 on 40 runs (with the dv loop's authority at 5% of the burn acceleration instead of
-    DV_AUTHORITY = 15%: 8/12 and 27/40, 12 of the 13 failures dv: thrust shortfalls the loop could
-    not make up; full burns failed those runs by the same dv)."""
+    """The default [sweep] spreads on a good formation: most runs hold. Measured 36/40 on 40 runs
+    (with the dv loop's authority at 5% of the burn acceleration instead of DV_AUTHORITY = 15%:
+    26/40, 12 of the 14 failures dv: thrust shortfalls the loop could not make up; full burns
+    failed such runs by the same dv)."""
     plan = make_plan(cube_path, CUBE_GOOD)
     res = run_sweep(plan, 0, sweep_config(plan), runs=12, seed=0, workers=2)
     assert res.passed >= 0.75 * res.runs, res.failure_kinds
