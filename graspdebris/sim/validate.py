@@ -571,7 +571,7 @@ def run_validation(plan: dict, index: int, cfg, options: ValidateOptions | None 
         log_out = None
     if any(b.extrapolated for b in burns):
         notes.append(f"burns simulated for burn_window = {float(v['burn_window']):g} s and extrapolated "
-                     "(slip and rotation linearly, dv at the measured acceleration)")
+                     "(slip and rotation linearly, dv by flying the dv loop on to the burn end)")
     unsettled = [k for k, w in windows.items() if not w["settled"]]
     if unsettled:
         notes.append(f"burn window of {', '.join(unsettled)} never settled (slip or rotation rate still changing "
