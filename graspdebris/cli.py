@@ -279,13 +279,17 @@ def validate(
     mesh: Optional[Path] = typer.Option(None, "--mesh", help="The plan's mesh moved here (sha256 must match)."),
     top: Optional[int] = typer.Option(None, "--top", help="Validate the K best formations in parallel (one report)."),
     workers: Optional[int] = typer.Option(None, "--workers", help="With --top: worker processes (default: all cores)."),
+    scenario: Optional[str] = typer.Option(None, "--scenario",
+                                           help="Bundled scenario whose [validate], [sim] and [orbit] apply over the plan's (then --config)."),
 ):
     """Fly a planned formation through approach, burns, coast and disturbance tests in MuJoCo; score it."""
     from .io import dumps, load_plan, write_json
 
     if top is not None:
         return _validate_top(plan_file, top, workers, config, output, mesh, json_out, strict,
-                             index, record, export_scene, snapshot)
+                             index, record, export_scene, snapshot, scenario)
+    if workers is not None:
+        raise UsageError("--workers works with --top K (one formation runs in one process)")
     if index < 0:
         raise UsageError(f"--index {index}: must be >= 0")
     for opt_name, p, ext in (("--record", record, ".rrd"), ("--snapshot", snapshot, ".png")):
@@ -294,7 +298,7 @@ def validate(
     if snapshot is not None:
         os.environ.setdefault("MUJOCO_GL", "egl")
     plan_d = load_plan(plan_file)
-    cfg = _config(config, base=plan_d["config"])
+    cfg = _config(config, base=_plan_base(plan_d, scenario))
     from .sim.validate import ValidateOptions, run_validation
 
     opts = ValidateOptions(plan_path=str(plan_file), mesh_path=str(mesh) if mesh else None, record=record is not None,
@@ -302,10 +306,12 @@ def validate(
     if json_out:
         run = run_validation(plan_d, index, cfg, opts)
     else:
+        from rich.console import Console
         from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
+        err = Console(stderr=True)  # off the report's stdout; nothing at all when not a terminal
         with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                      transient=True) as bar:
+                      transient=True, console=err, disable=not err.is_terminal) as bar:
             task = bar.add_task("validate: preparing (CoACD hulls)")
             run = run_validation(plan_d, index, cfg, opts,
                                  progress=lambda name: bar.update(task, description=f"validate: {name}"))
@@ -614,8 +620,27 @@ def demo(
         raise typer.Exit(1)
 
 
+SCENARIO_VALIDATION_TABLES = ("validate", "sim", "orbit")  # what validate --scenario takes over
+
+
+def _plan_base(plan_d: dict, scenario: Optional[str]) -> dict:
+    """The config a validation starts from: the plan's, with a bundled scenario's validation
+    settings ([validate], [sim], [orbit]) over it. The debris, agents and planner stay the
+    plan's: its formation and burn forces were made for them."""
+    base = {k: dict(v) if isinstance(v, dict) else v for k, v in plan_d["config"].items()}
+    if scenario is not None:
+        from .scenarios import get_scenario
+
+        raw = get_scenario(scenario).raw_config()
+        for table in SCENARIO_VALIDATION_TABLES:
+            if isinstance(raw.get(table), dict):
+                base.setdefault(table, {}).update(raw[table])
+    return base
+
+
 def _validate_top(plan_file: Path, top: int, workers: Optional[int], config: Optional[Path], output: Path,
-                  mesh: Optional[Path], json_out: bool, strict: bool, index: int, record, export_scene, snapshot):
+                  mesh: Optional[Path], json_out: bool, strict: bool, index: int, record, export_scene, snapshot,
+                  scenario: Optional[str] = None):
     """``validate --top K``: formations 0..K-1 in parallel, one report {"version", "plan", "results"}."""
     from .io import dumps, load_plan, write_json
     from .robust.parallel import validate_top
@@ -629,7 +654,7 @@ def _validate_top(plan_file: Path, top: int, workers: Optional[int], config: Opt
             raise UsageError(f"{name} works on one formation: use --index instead of --top")
     n_workers = _parallel_checks(workers, None, None)
     plan_d = load_plan(plan_file)
-    cfg = _config(config, base=plan_d["config"])
+    cfg = _config(config, base=_plan_base(plan_d, scenario))
     on_result, bar = _progress(min(top, len(plan_d["formations"])), "validate", json_out)
     with bar:
         res = validate_top(plan_d, cfg, top, workers=n_workers, plan_path=str(plan_file),

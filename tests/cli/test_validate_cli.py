@@ -95,3 +95,29 @@ def test_snapshot_without_gl_is_one_clear_error(tmp_path, cube_path, monkeypatch
     assert res.exit_code == 1
     assert res.stderr.strip().startswith("Error: no OpenGL backend") and len(res.stderr.strip().splitlines()) == 1
     assert not out.exists() and not (tmp_path / "s.png").exists()
+
+
+def test_scenario_validation_settings_apply_over_the_plan(tmp_path, cube_path):
+    """validate --scenario NAME: the scenario's [validate], [sim] and [orbit] over the plan's
+    config; the plan's debris and agents stay (its formation was made for them)."""
+    from graspdebris.cli import _plan_base
+    from graspdebris.scenarios import get_scenario
+
+    plan = json.loads(_plan_file(tmp_path, cube_path, CUBE6_POS, CUBE6_NRM).read_text())
+    raw = get_scenario("geo_box").raw_config()
+    base = _plan_base(plan, "geo_box")
+    for table in ("validate", "orbit"):
+        for k, v in raw.get(table, {}).items():
+            assert base[table][k] == v
+    assert base["debris"] == plan["config"]["debris"] and base["agents"] == plan["config"]["agents"]
+    assert raw["debris"]["mass"] != plan["config"]["debris"].get("mass")  # the scenario's was not taken
+    assert _plan_base(plan, None) == plan["config"]
+
+
+def test_scenario_and_workers_usage(tmp_path, cube_path):
+    plan = _plan_file(tmp_path, cube_path, CUBE6_POS, CUBE6_NRM)
+    res = runner.invoke(app, ["validate", str(plan), "--scenario", "no_such_scenario", "-o", str(tmp_path / "r.json")])
+    assert res.exit_code in (1, 2) and "no_such_scenario" in res.output and "Traceback" not in res.output
+    res = runner.invoke(app, ["validate", str(plan), "--workers", "2", "-o", str(tmp_path / "r.json")])
+    assert res.exit_code == 2 and "--workers works with --top" in res.output
+    assert not (tmp_path / "r.json").exists()
