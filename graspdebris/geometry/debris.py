@@ -131,12 +131,12 @@ def _plausibility(mesh: trimesh.Trimesh, units: str, path: Path) -> list[str]:
     ext = float(mesh.extents.max())
     out = []
     if ext < 0.2:
-        out.append(
-            f"{path}: largest extent is {ext:.4g} m with --units {units}: looks like a print-scale "
-            "model; use --units mm/cm, --scale or [debris] size"
-        )
-    elif ext > 500.0:
-        out.append(f"{path}: largest extent is {ext:.4g} m with --units {units}: implausibly large for debris")
+        fix = "--units mm/cm, --scale or [debris] size" if units == "m" else "--scale or [debris] size (the real size)"
+        out.append(f"{path}: largest extent is {ext:.4g} m with --units {units}: looks like a print-scale "
+                   f"model; use {fix}")
+    elif ext > 100.0:  # the largest intact debris, rocket bodies such as the 47 m External Tank
+        fix = "; a model in mm or cm? use --units, --scale or [debris] size" if units == "m" else ""
+        out.append(f"{path}: largest extent is {ext:.4g} m with --units {units}: implausibly large for debris{fix}")
     return out
 
 

@@ -188,3 +188,21 @@ def test_100k_face_deep_space_1(tmp_path):
     wings = np.abs(c[:, 0]) > 1.0
     assert a[wings & d.thin_faces].sum() / a[wings].sum() > 0.95
     assert d.mass_method.startswith("voxel fill")
+
+
+def test_plausibility_advice_fits_the_units_given(tmp_path):
+    """Too small with --units mm: the advice is a scale, not --units mm again; 117 m in metres
+    (a print model in mm read as m) is flagged."""
+    import trimesh
+
+    from graspdebris.geometry.debris import _plausibility
+
+    small = trimesh.creation.box(extents=(0.1, 0.05, 0.05))
+    (w,) = _plausibility(small, "mm", tmp_path / "npp.stl")
+    assert "print-scale" in w and "--units mm/cm" not in w and "--scale" in w
+    (w,) = _plausibility(small, "m", tmp_path / "npp.stl")
+    assert "--units mm/cm" in w
+    big = trimesh.creation.box(extents=(117.0, 40.0, 40.0))
+    (w,) = _plausibility(big, "m", tmp_path / "npp.stl")
+    assert "implausibly large" in w and "--units" in w
+    assert _plausibility(trimesh.creation.box(extents=(47.0, 8.4, 8.4)), "m", tmp_path / "et.stl") == []
