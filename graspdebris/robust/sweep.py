@@ -310,8 +310,8 @@ def format_sweep(res: SweepResult) -> str:
     ]
     if 0 < res.burn_window < SETTLED_WINDOW:
         lines.append(f"  note: burn window {res.burn_window:g} s < {SETTLED_WINDOW:g} s: slip and rotation are extrapolated "
-                     f"from the ramp's transient (a plan made before the default became {SETTLED_WINDOW:g} s carries the "
-                     f"old value: --config with [sweep] burn_window = {SETTLED_WINDOW:g})")
+                     f"from the burn's ramp before it settled, so failures may be spurious; set [sweep] "
+                     f"burn_window = {SETTLED_WINDOW:g} or more with --config (older plans carry 5 s))")
     if res.failure_kinds:
         lines.append("  failures by criterion: " + ", ".join(f"{k} {v}" for k, v in res.failure_kinds.items()))
     lines.append("which error drives failures (AUC > 0.5: larger error fails more; 0.5: no effect):")
