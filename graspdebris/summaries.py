@@ -59,8 +59,26 @@ def plan_summary(plan: dict, output: Path) -> str:
             f"task Linf {_fmt(m['task_quality']['linf'])}  max accel {_fmt(b['max_acceleration'])} m/s^2"
             f"{'' if b['fits_max_thrust'] else ' (exceeds max thrust)'}"
         )
+    lines += rerank_lines(plan)
     lines.append(f"  written to {output}")
     return "\n".join(lines)
+
+
+def rerank_lines(plan: dict) -> list[str]:
+    """What ``plan --validate-top K`` found: the validated formations in their new order."""
+    v = plan.get("validation")
+    if not v:
+        return []
+    res = [f["validation"] for f in plan["formations"][: v["validated"]]]
+    lines = [f"  validated the best {v['validated']}: {sum(r['passed'] for r in res)} passed; re-ranked "
+             f"(planner ranks now in order {v['order']})"]
+    for i, r in enumerate(res):
+        why = ""
+        if r["failures"]:
+            more = len(r["failures"]) - 1
+            why = f": {r['failures'][0]}" + (f" (+{more} more)" if more else "")
+        lines.append(f"    #{i} (planner #{r['planner_rank']}): {'PASSED' if r['passed'] else 'FAILED'}{why}")
+    return lines
 
 
 def validation_summary(rep: dict) -> str:

@@ -158,5 +158,12 @@ def test_plan_validate_top_reranks(files, monkeypatch, cylinder_path):
     assert [f["validation"]["planner_rank"] for f in data["formations"]] == [1, 0]
     assert data["formations"][0]["contacts"] == plan["formations"][1]["contacts"]
     assert data["search"]["objective_values"] == [1.0, 2.0]
+    # the text summary says what the validations found
+    from graspdebris.summaries import rerank_lines
+
+    text = "\n".join(rerank_lines(data))
+    assert "validated the best 2: 1 passed" in text
+    assert "#0 (planner #1): PASSED" in text and "#1 (planner #0): FAILED: burn1: slip" in text
+    assert rerank_lines(plan) == []
     r = runner.invoke(app, ["plan", str(cylinder_path), "--validate-top", "0"])
     assert r.exit_code == 2 and "--validate-top 0" in r.stderr
