@@ -2,10 +2,11 @@
 
 ``FormationSim`` owns one ``MjData``; ``run_phase`` steps it at the physics rate and calls
 the vectorised controller at ``[validate] control_rate`` (zero-order hold in between).
-Every physics step adds the constraint force on the debris' translational degrees of
-freedom (``qfrc_constraint``: the sum of the contact forces, world frame) to an impulse
-accumulator; the burn's dv is that impulse over the debris mass, along the burn axis
-(DESIGN.md section 7). Everything else is sampled at the control rate.
+Each control tick adds the constraint force on the debris' translational degrees of freedom
+summed over its physics steps (``qfrc_constraint``: the sum of the contact forces, world
+frame; taken from the debris' momentum change less the applied force, which equals the
+per-step sum) to an impulse accumulator; the burn's dv is that impulse over the debris mass,
+along the burn axis (DESIGN.md section 7). Everything else is sampled at the control rate.
 """
 
 from __future__ import annotations
@@ -115,7 +116,6 @@ class FormationSim:
         self.vi = scene.agent_dof[:, None] + np.arange(3)
         self.wi = self.vi + 3
         dd = scene.debris_dof
-        self._qc = self.d.qfrc_constraint[dd : dd + 3]
         self._xpos, self._xmat, self._qvel = self.d.xpos, self.d.xmat, self.d.qvel  # views, valid for the data
         self._xipos, self._xfrc = self.d.xipos, self.d.xfrc_applied
         self._vel_buf = np.zeros((self.n + 1, 3))

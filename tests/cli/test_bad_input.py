@@ -444,7 +444,7 @@ def test_validate_top_usage(corpus, tmp_path, extra, names):
     check(r, s, 2, names, out)
 
 
-# sweep has no --mesh option; four cases are known failures of graspdebris/robust (reported)
+# sweep's messages name the mesh file without validate's --mesh hint
 SWEEP_CASES = [
     (p, n.replace(" (moved? pass --mesh PATH)", "").replace("the plan's mesh file", "mesh file"))
     for p, n in PLAN_CASES
