@@ -51,9 +51,20 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("ijk,...j,...k->...i", _EPS, a, b)
 
 
+# the same vee as one matrix on the row-major flattened 3 x 3 (matmul has less overhead than einsum)
+_VEE9_T = np.ascontiguousarray(_VEE.reshape(3, 9).T)
+# skew matrices: (w @ _SKEW9).reshape(3, 3) @ r = w x r
+_SKEW9 = np.ascontiguousarray(_EPS.transpose(1, 0, 2).reshape(3, 9))
+
+
 def _vee_err(Rt: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Rotation error vectors (n, 3) taking R to Rt (world), sin(angle) x axis."""
-    return np.einsum("kij,nij->nk", _VEE, np.einsum("nij,nkj->nik", Rt, R))
+    return (Rt @ R.transpose(0, 2, 1)).reshape(-1, 9) @ _VEE9_T
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    """(3, 3) matrix S with S @ r = w x r."""
+    return (w @ _SKEW9).reshape(3, 3)
 
 
 class Allocator:
@@ -80,6 +91,7 @@ class Allocator:
         self.G = G
         self.P = np.linalg.pinv(G)
         self.lever = max(float(np.max(np.linalg.norm(self.p, axis=1))), 1e-6)
+        self._wsq = np.array([1.0, 1.0, 1.0] + [1.0 / self.lever**2] * 3)  # squared wrench distance weights
         self._last: tuple | None = None  # (w, f_min, f, w normalised)
         self._bad: tuple | None = None  # (w normalised, f_min) of the last infeasible LP
         self.solves = 0
@@ -91,8 +103,8 @@ class Allocator:
         fn = (f * self.d).sum(axis=1)
         if not fn.min() >= 0.5 * f_min - 1e-9:  # (the same test as (fn >= ...).all(), NaN included)
             return False
-        ft2 = (f * f).sum(axis=1) - fn * fn
-        return bool((ft2 <= (loose * fn) ** 2 + 1e-12).all())
+        # |f_t|^2 = |f|^2 - fn^2 <= (loose fn)^2
+        return bool(((f * f).sum(axis=1) <= (1.0 + loose * loose) * (fn * fn) + 1e-12).all())
 
     def _fits(self, f: np.ndarray, agent_accel) -> bool:
         af = 0.0 if agent_accel is None else self.agent_mass * np.asarray(agent_accel, float)
@@ -114,9 +126,7 @@ class Allocator:
         last = self._last
         if last is not None and last[1] == f_min:  # fast path: the linear map, if admissible
             d0 = w - last[0]
-            dw = d0.copy()
-            dw[3:] /= self.lever
-            if dw @ dw <= (self.reuse * self.scale) ** 2:
+            if (d0 * d0) @ self._wsq <= (self.reuse * self.scale) ** 2:  # torques over the lever
                 f = last[2] + (self.P @ d0).reshape(-1, 3)
                 if self._in_cones(f, f_min) and self._fits(f, agent_accel):
                     return f, True
@@ -191,27 +201,24 @@ class Gains:
 
 def debris_torque_cmd(R_d, w_d, R_ref, inertia_b, g: Gains) -> np.ndarray:
     """PD torque (body frame) on the debris attitude towards R_ref; w_d in world."""
-    e = np.einsum("kij,ij->k", _VEE, R_ref @ R_d.T)  # world; 0.5 (E[2,1] - E[1,2], ...) bit for bit
-    tau_w = -g.kd_datt * w_d + g.kp_datt * e
+    e = (R_ref @ R_d.T).ravel() @ _VEE9_T  # world; 0.5 (E[2,1] - E[1,2], ...)
+    tau_w = g.kp_datt * e - g.kd_datt * w_d
     return inertia_b @ (R_d.T @ tau_w)
 
 
 def agent_torques(R_a, w_a, R_d, w_d, Q, inertia_a: float, g: Gains) -> np.ndarray:
     """(n, 3) world torques tracking the attitude R_d Q_i."""
-    Rt = np.einsum("ij,njk->nik", R_d, Q)
-    e = _vee_err(Rt, R_a)
-    return inertia_a * (g.kp_att * e - g.kd_att * (w_a - w_d[None]))
+    e = _vee_err(R_d @ Q, R_a)
+    return (inertia_a * g.kp_att) * e - (inertia_a * g.kd_att) * (w_a - w_d)
 
 
 def hold_force(pad_b, vrel_w, hold_b, nrm_b, R_d, m_a, g: Gains) -> np.ndarray:
     """(n, 3) world force on each agent: tangential PD towards its hold point, normal damping."""
-    e_w = (hold_b - pad_b) @ R_d.T
-    n_w = nrm_b @ R_d.T
-    e_t = e_w - np.einsum("nd,nd->n", e_w, n_w)[:, None] * n_w
-    v_n = np.einsum("nd,nd->n", vrel_w, n_w)[:, None] * n_w
-    v_t = vrel_w - v_n
-    # tangential PD on the hold point; the normal motion only damped (the push is force-controlled)
-    return m_a * (g.kp_hold * e_t - g.kd_hold * v_t - g.kd_hold * v_n)
+    e_b = hold_b - pad_b
+    e_t = (e_b - (e_b * nrm_b).sum(axis=1)[:, None] * nrm_b) @ R_d.T
+    # tangential PD on the hold point; the normal motion only damped (the push is force-controlled):
+    # the tangential and normal damping share one gain, so they add up to damping all of vrel
+    return (m_a * g.kp_hold) * e_t - (m_a * g.kd_hold) * vrel_w
 
 
 def saturate(T: np.ndarray, tmax: float) -> tuple[np.ndarray, np.ndarray]:

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..geometry.frames import rotation_angle_deg
 from ..orbit import cw_acceleration
-from .control import (Allocator, Gains, agent_torques, cross, debris_torque_cmd, hold_force, saturate_norm,
+from .control import (Allocator, Gains, agent_torques, cross, debris_torque_cmd, hold_force, saturate_norm, skew,
                       smooth_path)
 from .scene import Scene
 from .simlog import LogBuffer
@@ -126,14 +126,19 @@ class FormationSim:
         # debris and agents in one gather: qvel[_dof6] is (n + 1, 6) (linear world, angular local)
         self._dof6 = np.concatenate([[dd], scene.agent_dof])[:, None] + np.arange(6)
         b = self.bodies
-        # contiguous bodies (the scene adds them in this order): slices, not gathers, for xfrc
+        # contiguous bodies and degrees of freedom (the scene adds them in this order): slices and
+        # copies, not gathers
         self._bsel = slice(int(b[0]), int(b[0]) + len(b)) if np.array_equal(b, b[0] + np.arange(len(b))) else b
+        dof = self._dof6.ravel()
+        self._dsel = slice(int(dof[0]), int(dof[0]) + len(dof)) if np.array_equal(dof, dof[0] + np.arange(len(dof))) \
+            else self._dof6
         self._po = float(scene.layout.pad_offset)
         # CW pseudo-acceleration (orbit.cw_acceleration) as two constant maps: pos @ _cw_p + vel @ _cw_v
         nm = self.nmot
         self._cw_p = np.array([[3 * nm * nm, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, -nm * nm]])
         self._cw_v = np.array([[0.0, -2 * nm, 0.0], [2 * nm, 0.0, 0.0], [0.0, 0.0, 0.0]])
         self._qacc_lin = self.d.qacc[dd : dd + 3]  # view
+        self._alpha = self.K * self.dt / (OBSERVER_TAU + self.K * self.dt)  # observer low-pass, per tick
         self._warn = self.d.warning.number  # view, (mjNWARNING,)
         self._xf_buf = np.zeros((self.n + 1, 6))
         self.dist_wrench = np.zeros(6)  # external disturbance on the debris (world)
@@ -153,17 +158,17 @@ class FormationSim:
         R_a (n, 3, 3); pad centres c (n, 3) world and pad_b (n, 3) debris frame; vrel (n, 3) pad
         velocity relative to the debris point under it; X (n + 1, 3) positions and V (n + 1, 6)
         qvel rows of [debris, agents...]."""
-        X = self._xpos[self.bodies]
-        Rm = self._xmat[self.bodies].reshape(-1, 3, 3)
-        V = self._qvel[self._dof6]
-        R_d, p_d, v_d = Rm[0], X[0], V[0, :3]
-        R_a, p_a, v_a = Rm[1:], X[1:], V[1:, :3]
-        w_d = R_d @ V[0, 3:]  # angular velocities, world
-        w_a = np.einsum("nij,nj->ni", R_a, V[1:, 3:])
+        b = self._bsel
+        X = self._xpos[b].copy()
+        Rm = self._xmat[b].reshape(-1, 3, 3).copy()
+        V = self._qvel[self._dsel].reshape(-1, 6).copy()
+        W = (Rm @ V[:, 3:, None])[:, :, 0]  # angular velocities, world
+        R_d, p_d, v_d, w_d = Rm[0], X[0], V[0, :3], W[0]
+        R_a, p_a, v_a, w_a = Rm[1:], X[1:], V[1:, :3], W[1:]
         arm = R_a[:, :, 2] * self._po
         c = p_a + arm
         rel = c - p_d
-        vrel = v_a + cross(w_a, arm) - v_d - cross(w_d, rel)
+        vrel = v_a + cross(w_a, arm) - v_d - rel @ skew(w_d).T
         return {"R_d": R_d, "p_d": p_d, "v_d": v_d, "w_d": w_d, "p_a": p_a, "R_a": R_a, "v_a": v_a, "w_a": w_a,
                 "c": c, "pad_b": rel @ R_d, "vrel": vrel, "X": X, "V": V}
 
@@ -324,16 +329,20 @@ class FormationSim:
         # the debris acceleration the agents follow: the commanded one (the allocated forces over
         # the mass, no lag) plus the low-passed measured residual (contact micro-vibrations are no
         # acceleration to follow: 150 kg x 1 mm/s^2 of noise is 0.15 N on a lightly pressed pad)
-        alpha = self.K * self.dt / (OBSERVER_TAU + self.K * self.dt)
-        a_raw = self._qacc_lin - self._cw_debris
-        self._a_res += alpha * (a_raw - self._last_fsum_M - self._a_res)
-        F_w = self.M * a_w
-        if pos_ref is not None:
-            F_w = F_w - self.M * (g.kp_dpos * (st["p_d"] - pos_ref) + g.kd_dpos * st["v_d"])
-        if observer:
-            raw = self.M * (self.d.qacc[dd : dd + 3] - self._cw_debris) - self.last_force.sum(axis=0)
-            self.f_ext += alpha * (raw - self.f_ext)
-            F_w = F_w - self.f_ext
+        alpha = self._alpha
+        self._a_res += alpha * (self._qacc_lin - self._cw_debris - self._last_fsum_M - self._a_res)
+        a_b = a_w @ R_d  # body frame
+        if pos_ref is None and not observer:
+            F_b = self.M * a_b
+        else:
+            F_w = self.M * a_w
+            if pos_ref is not None:
+                F_w = F_w - self.M * (g.kp_dpos * (st["p_d"] - pos_ref) + g.kd_dpos * st["v_d"])
+            if observer:
+                raw = self.M * (self.d.qacc[dd : dd + 3] - self._cw_debris) - self.last_force.sum(axis=0)
+                self.f_ext += alpha * (raw - self.f_ext)
+                F_w = F_w - self.f_ext
+            F_b = F_w @ R_d
         tau_b = debris_torque_cmd(R_d, st["w_d"], R_ref, self.inertia, g)
         if observer:  # external torque: I alpha - torque of the last contact forces (body frame)
             alpha_b = self.d.qacc[dd + 3 : dd + 6]
@@ -341,7 +350,7 @@ class FormationSim:
             raw_t = self.inertia @ alpha_b - tau_c
             self.tau_ext += alpha * (raw_t - self.tau_ext)
             tau_b = tau_b - self.tau_ext
-        f_b, ok = self.alloc(R_d.T @ F_w, tau_b, f_min, R_d.T @ a_w)
+        f_b, ok = self.alloc(F_b, tau_b, f_min, a_b)
         f_w = f_b @ R_d.T
         fsum = f_w.sum(axis=0)
         self._last_fsum_M = fsum / self.M
@@ -383,8 +392,8 @@ class FormationSim:
         ticks = int(np.ceil(duration / (self.K * self.dt) - 1e-9))
         tick_dt = self.K * self.dt
         loss_ticks = max(1, int(np.ceil(self.cfg["validate"]["contact_loss_time"] / tick_dt)))
-        absent = np.zeros(self.n, int)
-        lost_flag = np.zeros(self.n, bool)
+        if thrusting and mode in ("drift", "approach"):
+            raise ValueError("thrusting phases are hold phases")
         if R_ref is None:
             R_ref = self.d.xmat[self.s.debris_body].reshape(3, 3).copy()
         zero3 = np.zeros(3)
@@ -399,7 +408,8 @@ class FormationSim:
         all_touched = bool(self.touched.all())  # fixed outside the approach
         lever_len = self._po + self.pad_r
         present = np.zeros(self.n, bool)
-        pads, rots, rates, t_norms = [], [], [], []  # per tick, hold mode (see _hold_metrics)
+        pads, rots, rates, t_norms, presents = [], [], [], [], []  # per tick, hold mode (see _hold_metrics)
+        dv_per_imp = self.dt / self.M
         m, d, K = self.m, self.d, self.K
         imp = self.impulse
         dd = self.s.debris_dof
@@ -440,7 +450,7 @@ class FormationSim:
             else:
                 dmin = self._presence(present)
                 self._cw_debris = self._cw(st)[0]
-                a_w = accel(tp, (imp - imp0) * self.dt / self.M) if accel is not None else zero3
+                a_w = accel(tp, (imp - imp0) * dv_per_imp) if accel is not None else zero3
                 fm = f_min(tp) if callable(f_min) else f_min
                 T, ok = self._hold_cmd(st, a_w, fm, R_ref, pos_ref, observer, present)
                 a_stack_ff = self.last_a_stack
@@ -455,16 +465,19 @@ class FormationSim:
             self._apply(st, T, tq)
             self.last_thrust = T
             # measurements (state at the start of the tick)
-            off = st["pad_b"] - self.hold_b  # pad vs its hold point, debris frame
             ps.times.append(tp)
             ps.impulse_series.append(imp.copy())
             slip = None
-            if hold_mode:  # the hold points stay put: slip, rotation, rate, thrust use at the phase end
+            if hold_mode:  # the hold points stay put: slip, rotation, rate, thrust use, contact loss at the end
                 pads.append(st["pad_b"])
                 rots.append(st["R_d"])
                 rates.append(st["w_d"])
                 t_norms.append(t_norm)
+                if thrusting:
+                    presents.append(present.copy())
+                    ps.clipped += clipped
             else:
+                off = st["pad_b"] - self.hold_b  # pad vs its hold point, debris frame
                 slip = np.nan_to_num(np.sqrt((off * off).sum(axis=1)))
                 ps.slip.append(slip)
                 c_rot = 0.5 * (float(np.einsum("ij,ij->", st["R_d"], R_ref)) - 1.0)  # cos of the angle
@@ -476,17 +489,6 @@ class FormationSim:
             ps.infeasible.append(not ok)
             if not ok:
                 ps.alloc_infeasible += 1
-            if thrusting:
-                ps.clipped += clipped
-                # a contact flickering at sub-micron separations is not lost: the pad must also be
-                # PRESENCE_TOL out from its hold point along the normal
-                absent += 1
-                absent[present | (np.einsum("nd,nd->n", off, self.normal_b) <= PRESENCE_TOL)] = 0
-                if absent.max() >= loss_ticks:
-                    newly = (absent >= loss_ticks) & ~lost_flag
-                    for i in np.where(newly)[0]:
-                        ps.lost.append((round(tp - (loss_ticks - 1) * tick_dt, 4), int(i)))
-                    lost_flag |= newly
             if dmin < 0.0:
                 ps.max_penetration = max(ps.max_penetration, -dmin)
             # _check(min(dmin, 0)), inline: non-finite state, MuJoCo's bad-acceleration reset, runaway
@@ -496,6 +498,7 @@ class FormationSim:
             if self.log is not None and (self.steps // K) % self.log_every == 0:
                 # log time = all simulated time so far (each disturbance test restarts the sim clock)
                 if slip is None:
+                    off = st["pad_b"] - self.hold_b
                     slip = np.sqrt((off * off).sum(axis=1))
                 self.log.add(self.steps * self.dt, name, st, T, self.contact_forces(), slip,
                              imp * self.dt / self.M, self.tmax)
@@ -511,6 +514,8 @@ class FormationSim:
             self.t += tick_dt
         if pads:
             self._hold_metrics(ps, pads, rots, rates, t_norms, R_ref, tick_dt, observer)
+        if presents:
+            self._contact_loss(ps, pads, presents, loss_ticks, tick_dt)
         ps.t1 = self.t
         if self.log is not None:
             self.log.span(name, log_t0, self.steps * self.dt)
@@ -535,6 +540,23 @@ class FormationSim:
         cum = np.cumsum(np.concatenate([ps.thrust_impulse[None], np.asarray(t_norms) * tick_dt]), axis=0)
         ps.thrust_impulse_series.extend(cum[:-1])
         ps.thrust_impulse = cum[-1].copy()
+
+    def _contact_loss(self, ps: PhaseStats, pads, presents, loss_ticks: int, tick_dt: float) -> None:
+        """Contacts lost in a thrusting phase, from its per-tick pads and MuJoCo contact presence: an
+        agent is lost once its pad has been away for ``loss_ticks`` ticks in a row (``contact_loss_time``),
+        at the first of those ticks. A contact flickering at sub-micron separations is not lost: the
+        pad must also be PRESENCE_TOL out from its hold point along the normal."""
+        off = np.asarray(pads) - self.hold_b  # (k, n, 3)
+        away = ~(np.asarray(presents) | ((off * self.normal_b).sum(axis=2) <= PRESENCE_TOL))  # NaN: away
+        if len(away) < loss_ticks or not away.any():
+            return
+        runs = np.cumsum(np.concatenate([np.zeros((1, self.n), int), away.astype(int)]), axis=0)
+        full = (runs[loss_ticks:] - runs[:-loss_ticks]) == loss_ticks  # (k - L + 1, n): window from tick s
+        lost = []
+        for i in np.where(full.any(axis=0))[0]:
+            s = int(np.argmax(full[:, i]))
+            lost.append((s + loss_ticks - 1, round(ps.times[s + loss_ticks - 1] - (loss_ticks - 1) * tick_dt, 4), int(i)))
+        ps.lost.extend((t, i) for _, t, i in sorted(lost))
 
     # --- helpers for phases -----------------------------------------------------------
     def contact_impulse(self) -> np.ndarray:
