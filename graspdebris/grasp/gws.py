@@ -144,6 +144,11 @@ def _fibonacci_dirs(q: int, dim: int, rng_seed: int = 0) -> np.ndarray:
     return U / np.linalg.norm(U, axis=1, keepdims=True)
 
 
+# facet and point ids: int32 halves the memory the random gathers of an insertion touch (ids stay
+# far below 2^31: a hull that large would not fit in memory anyway)
+_IDX = np.int32
+
+
 class _HullError(Exception):
     """A beneath-beyond step met a degenerate configuration: rebuild with qhull."""
 
@@ -233,8 +238,8 @@ class _InnerHull:
             return
 
     def _from_qhull(self, hull: ConvexHull, joggled: bool) -> None:
-        self.V = np.array(hull.simplices, dtype=np.int64)
-        self.N = np.array(hull.neighbors, dtype=np.int64)
+        self.V = np.array(hull.simplices, dtype=_IDX)
+        self.N = np.array(hull.neighbors, dtype=_IDX)
         self.E = np.ascontiguousarray(hull.equations.T)
         self.open = -self.E[self.d].copy()  # offsets of the facets not yet found tight, else inf
         self.nfac = len(self.V)
@@ -254,7 +259,7 @@ class _InnerHull:
         if F + extra <= cap:
             return
         new = max(F + extra, 2 * cap)
-        V, N = np.empty((new, self.d), dtype=np.int64), np.empty((new, self.d), dtype=np.int64)
+        V, N = np.empty((new, self.d), dtype=_IDX), np.empty((new, self.d), dtype=_IDX)
         E, op = np.empty((self.d + 1, new)), np.empty(new)
         V[:F], N[:F], E[:, :F], op[:F] = self.V[:F], self.N[:F], self.E[:, :F], self.open[:F]
         self.V, self.N, self.E, self.open = V, N, E, op
@@ -263,7 +268,7 @@ class _InnerHull:
         """Drop dead facets in place (the capacity stays)."""
         live = self.live()
         L = len(live)
-        ren = np.full(len(self.V), -1, dtype=np.int64)
+        ren = np.full(len(self.V), -1, dtype=_IDX)
         ren[live] = np.arange(L)
         self.V[:L], self.N[:L] = self.V[live], ren[self.N[live]]
         self.E[:, :L], self.open[:L] = self.E[:, live], self.open[live]
@@ -300,15 +305,21 @@ class _InnerHull:
         T = self._tag[newV]  # (m, d)
         key = T.sum(axis=1)[:, None] - T  # (m, d): the facet less slot l
         key[ar, ih] = self._NOKEY
-        o = np.argsort(key, axis=None)[: m * (d - 1)]  # the unpaired slots sort last
-        ks = key.ravel()[o]
+        # sort the keys with their flat index packed into the low bits (a plain sort is about
+        # twice as fast as argsort); the high bits still tell sub-ridges apart (a collision of
+        # two shows as four equal keys: a rebuild)
+        bits = max(16, (m * d - 1).bit_length())
+        low = (1 << bits) - 1
+        packed = np.sort((key & ~low).ravel() | np.arange(m * d))[: m * (d - 1)]  # unpaired slots last
+        o = packed & low
+        ks = packed >> bits
         if np.any(ks[0::2] != ks[1::2]) or np.any(ks[1:-1:2] == ks[2::2]):
             raise _HullError("horizon is not a closed manifold")
         if F + m > len(self.V):
             self._reserve(m)
         pos = np.argmax(self.N[g] == src[:, None], axis=1)
         self.N[g, pos] = F + ar  # the unseen neighbour now borders the new facet
-        newN = np.empty((m, d), dtype=np.int64)
+        newN = np.empty((m, d), dtype=_IDX)
         newN[ar, ih] = g
         q1, r1 = np.divmod(o[0::2], d)  # (facet, slot) of each sub-ridge pair
         q2, r2 = np.divmod(o[1::2], d)
@@ -324,7 +335,7 @@ class _InnerHull:
         self.E[d, vf] = -np.inf
         self.nfac += m
         self.ndead += len(vf)
-        if self.ndead > self.nfac // 2 and self.nfac > 512:
+        if self.ndead > self.nfac // 4 and self.nfac > 512:  # dead rows cost every O(F) pass
             self._compact()
 
     def add(self, new: np.ndarray) -> int:
