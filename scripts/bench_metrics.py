@@ -155,6 +155,7 @@ def main(argv=None) -> int:
     ap.add_argument("--formations", type=int, default=15, help="random formations per size")
     ap.add_argument("--explicit", type=int, default=5, help="4x8 formations timed with the explicit hull")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--rounds", type=int, default=5, help="rounds per hard case (each against a fresh median)")
     ap.add_argument("--stress", type=int, default=0, help="only run N hard/degenerate sets")
     a = ap.parse_args(argv)
     if a.stress:
@@ -193,23 +194,29 @@ def main(argv=None) -> int:
 
     # 3. Linf medians for 4, 6, 8 contacts
     print("\nexact Linf epsilon, median [90th pct, max]")
-    med = {}
+    pool = {n: [sphere_formation(rng, n) for _ in range(a.formations)] for n in (4, 6, 8)}
     for n in (4, 6, 8):
-        ts = [timed(M.epsilon_linf, sphere_formation(rng, n))[1] for _ in range(a.formations)]
-        med[n] = float(np.median(ts))
+        ts = [timed(M.epsilon_linf, W)[1] for W in pool[n]]
         flag = "" if n == 4 else "  (target < 50 ms)"
-        print(f"  {n} contacts: {med[n] * 1e3:7.1f} ms [{np.percentile(ts, 90) * 1e3:7.1f}, {max(ts) * 1e3:7.1f}]{flag}")
+        print(f"  {n} contacts: {np.median(ts) * 1e3:7.1f} ms [{np.percentile(ts, 90) * 1e3:7.1f}, {max(ts) * 1e3:7.1f}]{flag}")
 
-    # 4. hard cases
-    print("\nhard cases (exact Linf epsilon); x = time / median of random formations with")
-    print("the same contact count (3 and 5: the 4 and 6 medians), target <= 10 x")
+    # 4. hard cases, each against the random formations of its contact count timed right before
+    #    it (the machine's speed drifts by up to 2x over a run: a ratio of two times taken
+    #    seconds apart measures the drift); median ratio over --rounds rounds
+    print("\nhard cases (exact Linf epsilon); x = time / median of the random formations with")
+    print(f"the same contact count (3 and 5: the 4 and 6 sets) timed just before it, median of {a.rounds} rounds,")
+    print("target <= 10 x")
     same = {3: 4, 4: 4, 5: 6, 6: 6, 7: 8, 8: 8}
     for name, W in hard_cases().items():
-        runs = [timed(M.epsilon_linf, W) for _ in range(3)]  # one formation: median of 3 runs
-        e, dt = runs[0][0], float(np.median([r[1] for r in runs]))
-        ref = med[same[W.shape[0]]]
+        ratios, times = [], []
+        for _ in range(a.rounds):
+            ref = float(np.median([timed(M.epsilon_linf, R)[1] for R in pool[same[W.shape[0]]]]))
+            e, dt = timed(M.epsilon_linf, W)
+            ratios.append(dt / ref)
+            times.append(dt)
         cert = "exact" if e == 0.0 or linf_polytope(W).exact else "lower bound"
-        print(f"  {name:34s} eps {e:10.6f}   {dt * 1e3:8.1f} ms   {dt / ref:6.1f} x   {cert}")
+        print(f"  {name:34s} eps {e:10.6f}   {np.median(times) * 1e3:8.1f} ms   {np.median(ratios):6.1f} x "
+              f"[{min(ratios):4.1f}-{max(ratios):4.1f}]   {cert}")
     return 0
 
 
