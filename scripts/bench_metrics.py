@@ -9,8 +9,8 @@ mu 0.5, 8 cone edges, rho 1, seeded. Everything is measured in this process, in 
 the exact Linf epsilon (expanding polytope) against GraspIt!'s explicit Minkowski hull on
 the same formations (median ratio; values compared to 1e-9 relative), per-metric times for
 4 and 6 contacts, the 6 and 8 contact Linf medians, and the hard cases (symmetric grasps
-with many facets at the same distance, nearly degenerate ones) against the 4-contact
-median. OpenBLAS runs on one thread here (set before numpy loads; override with
+with many facets at the same distance, nearly degenerate ones), each against the median of
+the random formations of its contact count re-timed just before it (--rounds rounds). OpenBLAS runs on one thread here (set before numpy loads; override with
 OPENBLAS_NUM_THREADS): its second thread doubles the CPU time of the small products without
 shortening them, and the targets are per core.
 """
