@@ -97,6 +97,14 @@ class Allocator:
         self.solves = 0
         self.infeasible = 0
 
+    def get_state(self) -> tuple:
+        """What the next calls depend on (the last LP solutions, the last infeasible wrench, the
+        calls since the last solve): restoring it makes a rerun from a saved state identical."""
+        return self._last, self._bad, self._since
+
+    def set_state(self, state: tuple) -> None:
+        self._last, self._bad, self._since = state
+
     def _in_cones(self, f: np.ndarray, f_min: float) -> bool:
         # the LP sits on the margin cone; its linear corrections may use half the remaining slack
         loose = 0.5 * (1.0 + self.margin) * self.mu
@@ -127,7 +135,7 @@ class Allocator:
         if last is not None and last[1] == f_min:  # fast path: the linear map, if admissible
             d0 = w - last[0]
             if (d0 * d0) @ self._wsq <= (self.reuse * self.scale) ** 2:  # torques over the lever
-                f = last[2] + (self.P @ d0).reshape(-1, 3)
+                f = self._predict(last, d0)
                 if self._in_cones(f, f_min) and self._fits(f, agent_accel):
                     return f, True
         wn = w.copy()
@@ -152,6 +160,11 @@ class Allocator:
         self._last = (w, f_min, f, wn)
         self._bad = None
         return f, True
+
+    def _predict(self, last: tuple, d0: np.ndarray) -> np.ndarray:
+        """Forces for the wrench last[0] + d0: the last LP solution plus the pseudo-inverse of the
+        grasp map applied to d0 (sum of wrenches = the wrench)."""
+        return last[2] + (self.P @ d0).reshape(-1, 3)
 
     def _build(self) -> None:
         """Static LP matrices: edge multipliers lam (n*k) >= 0; sum of wrenches = w; normal >= f_min;
@@ -183,8 +196,7 @@ class Allocator:
 
     def _fallback(self, w: np.ndarray) -> np.ndarray:
         if self._last is not None:
-            w0, _, f0, _ = self._last
-            return f0 + (self.P @ (w - w0)).reshape(-1, 3)
+            return self._predict(self._last, w - self._last[0])
         return (self.P @ w).reshape(-1, 3)
 
 

@@ -141,7 +141,8 @@ class FormationSim:
         self._alpha = self.K * self.dt / (OBSERVER_TAU + self.K * self.dt)  # observer low-pass, per tick
         self._warn = self.d.warning.number  # view, (mjNWARNING,)
         self._xf_buf = np.zeros((self.n + 1, 6))
-        self.dist_wrench = np.zeros(6)  # external disturbance on the debris (world)
+        self._dist = np.zeros(6)  # external disturbance on the debris (world): see dist_wrench
+        self._dist_on = False
         self.last_thrust = np.zeros((self.n, 3))
         self.last_force = np.zeros((self.n, 3))
         self._last_fsum_M = np.zeros(3)  # last_force.sum(axis=0) / M, kept from the tick that set it
@@ -151,6 +152,18 @@ class FormationSim:
         self.f_ext = np.zeros(3)  # observer estimate of the external force on the debris (world)
         self.tau_ext = np.zeros(3)  # ... and of the external torque (body frame)
         mujoco.mj_forward(self.m, self.d)
+
+    @property
+    def dist_wrench(self) -> np.ndarray:
+        """External disturbance wrench on the debris (6,), world: force, torque (a copy)."""
+        return self._dist.copy()
+
+    @dist_wrench.setter
+    def dist_wrench(self, w) -> None:
+        self._dist = np.array(w, dtype=float).reshape(6)
+        self._dist_on = bool(np.any(self._dist != 0.0))
+        if not self._dist_on:
+            self._xf_buf[0, 3:] = 0.0  # _apply writes the debris torque only while a disturbance is on
 
     # --- state ------------------------------------------------------------------------
     def state(self) -> dict:
@@ -173,18 +186,20 @@ class FormationSim:
                 "c": c, "pad_b": rel @ R_d, "vrel": vrel, "X": X, "V": V}
 
     def _presence(self, present: np.ndarray) -> float:
-        """Fill ``present`` (n,) bool: the pad has a MuJoCo contact; -> the smallest contact
-        distance of any pad (inf: none). ``contacts()`` without the per-agent points."""
+        """Fill ``present`` (n + 1,) bool: [:n] the pad has a MuJoCo contact ([n] collects the
+        contacts of no pad); -> the smallest contact distance of any pad (inf: none).
+        ``contacts()`` without the per-agent points."""
         present[:] = False
         nc = self.d.ncon
         if nc == 0:
             return np.inf
         con = self.d.contact
-        agent = self.geom2agent[con.geom[:nc]].max(axis=1)
-        ok = agent >= 0
-        present[agent[ok]] = True
-        cd = con.dist[:nc][ok]
-        return float(cd.min()) if len(cd) else np.inf
+        agent = self.geom2agent[con.geom].max(axis=1)  # -1: no pad (it marks present[n])
+        present[agent] = True
+        if present[self.n]:
+            cd = con.dist[agent >= 0]
+            return float(cd.min()) if len(cd) else np.inf
+        return float(con.dist.min())
 
     def contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """present (n,) bool, min distance (n,) m, contact point (n, 3) world, outward normal (n, 3)."""
@@ -266,8 +281,9 @@ class FormationSim:
         self._cw_debris = acc[0]
         buf = self._xf_buf
         np.multiply(acc, self._bm, out=buf[:, :3])
-        buf[0, :3] += self.dist_wrench[:3]
-        buf[0, 3:] = self.dist_wrench[3:]
+        if self._dist_on:
+            buf[0, :3] += self._dist[:3]
+            buf[0, 3:] = self._dist[3:]
         buf[1:, :3] += thrust
         buf[1:, 3:] = torques
         self._xfrc[self._bsel] = buf
@@ -407,7 +423,8 @@ class FormationSim:
         hold_mode = mode not in ("drift", "approach")
         all_touched = bool(self.touched.all())  # fixed outside the approach
         lever_len = self._po + self.pad_r
-        present = np.zeros(self.n, bool)
+        present_ext = np.zeros(self.n + 1, bool)  # [n]: contacts of no pad (see _presence)
+        present = present_ext[: self.n]  # a view
         pads, rots, rates, t_norms, presents = [], [], [], [], []  # per tick, hold mode (see _hold_metrics)
         dv_per_imp = self.dt / self.M
         m, d, K = self.m, self.d, self.K
@@ -448,7 +465,7 @@ class FormationSim:
                 T = self._approach_cmd(st, tp, *approach)
                 ok = True
             else:
-                dmin = self._presence(present)
+                dmin = self._presence(present_ext)
                 self._cw_debris = self._cw(st)[0]
                 a_w = accel(tp, (imp - imp0) * dv_per_imp) if accel is not None else zero3
                 fm = f_min(tp) if callable(f_min) else f_min
@@ -586,7 +603,7 @@ class FormationSim:
         size = mujoco.mj_stateSize(self.m, mujoco.mjtState.mjSTATE_INTEGRATION)
         st = np.empty(size)
         mujoco.mj_getState(self.m, self.d, st, mujoco.mjtState.mjSTATE_INTEGRATION)
-        last = None if self.alloc is None else self.alloc._last
+        last = None if self.alloc is None else self.alloc.get_state()
         return st, self.t, self.impulse.copy(), last
 
     def restore(self, saved: tuple) -> None:
@@ -603,7 +620,7 @@ class FormationSim:
         self.last_force[:] = 0.0
         self._last_fsum_M = np.zeros(3)
         if self.alloc is not None:
-            self.alloc._last = last
+            self.alloc.set_state(last if last is not None else (None, None, 10**9))
 
 
 def _qmat(q) -> np.ndarray:

@@ -34,11 +34,13 @@ def squeezed(cube_path):
 
 def test_presence_matches_contacts(squeezed):
     sim = squeezed
-    present = np.zeros(sim.n, bool)
-    dmin = sim._presence(present)
+    present_ext = np.ones(sim.n + 1, bool)  # stale values must be cleared
+    dmin = sim._presence(present_ext)
+    present = present_ext[: sim.n]
     p_ref, dist, _, _ = sim.contacts()
     assert present.any()
     assert np.array_equal(present, p_ref)
+    assert not present_ext[sim.n]  # only pad contacts in this scene
     assert dmin == dist.min()
 
 
