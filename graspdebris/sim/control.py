@@ -97,14 +97,6 @@ class Allocator:
         self.solves = 0
         self.infeasible = 0
 
-    def get_state(self) -> tuple:
-        """What the next calls depend on (the last LP solutions, the last infeasible wrench, the
-        calls since the last solve): restoring it makes a rerun from a saved state identical."""
-        return self._last, self._bad, self._since
-
-    def set_state(self, state: tuple) -> None:
-        self._last, self._bad, self._since = state
-
     def _in_cones(self, f: np.ndarray, f_min: float) -> bool:
         # the LP sits on the margin cone; its linear corrections may use half the remaining slack
         loose = 0.5 * (1.0 + self.margin) * self.mu

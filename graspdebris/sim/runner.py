@@ -603,7 +603,7 @@ class FormationSim:
         size = mujoco.mj_stateSize(self.m, mujoco.mjtState.mjSTATE_INTEGRATION)
         st = np.empty(size)
         mujoco.mj_getState(self.m, self.d, st, mujoco.mjtState.mjSTATE_INTEGRATION)
-        last = None if self.alloc is None else self.alloc.get_state()
+        last = None if self.alloc is None else self.alloc._last
         return st, self.t, self.impulse.copy(), last
 
     def restore(self, saved: tuple) -> None:
@@ -620,7 +620,7 @@ class FormationSim:
         self.last_force[:] = 0.0
         self._last_fsum_M = np.zeros(3)
         if self.alloc is not None:
-            self.alloc.set_state(last if last is not None else (None, None, 10**9))
+            self.alloc._last = last
 
 
 def _qmat(q) -> np.ndarray:
