@@ -82,7 +82,11 @@ def hard_cases():
         "near-coplanar 1e-9 (6)": (flat, 0.5, 1.0),
         "near-duplicate 1e-10 (5)": (dup, 0.5, 1.0),
     }
+    HARD_MU.update({k: mu for k, (_, mu, _) in cases.items()})
     return {k: primitive_wrenches(p, p, mu, 8, rho) for k, (p, mu, rho) in cases.items()}
+
+
+HARD_MU: dict = {}  # friction of each hard case (filled by hard_cases)
 
 
 def score_all(W, task, n):
@@ -206,17 +210,23 @@ def main(argv=None) -> int:
     print("\nhard cases (exact Linf epsilon); x = time / median of the random formations with")
     print(f"the same contact count (3 and 5: the 4 and 6 sets) timed just before it, median of {a.rounds} rounds,")
     print("target <= 10 x")
+    print("(a case with another friction is also compared with random formations of its own mu)")
     same = {3: 4, 4: 4, 5: 6, 6: 6, 7: 8, 8: 8}
     for name, W in hard_cases().items():
-        ratios, times = [], []
+        n_ref, mu = same[W.shape[0]], HARD_MU[name]
+        own = [sphere_formation(rng, n_ref, mu=mu) for _ in range(a.formations)] if mu != 0.5 else None
+        ratios, ratios_mu, times = [], [], []
         for _ in range(a.rounds):
-            ref = float(np.median([timed(M.epsilon_linf, R)[1] for R in pool[same[W.shape[0]]]]))
+            ref = float(np.median([timed(M.epsilon_linf, R)[1] for R in pool[n_ref]]))
+            ref_mu = float(np.median([timed(M.epsilon_linf, R)[1] for R in own])) if own else ref
             e, dt = timed(M.epsilon_linf, W)
             ratios.append(dt / ref)
+            ratios_mu.append(dt / ref_mu)
             times.append(dt)
         cert = "exact" if e == 0.0 or linf_polytope(W).exact else "lower bound"
+        extra = f"   ({np.median(ratios_mu):.1f} x random mu {mu:g})" if own else ""
         print(f"  {name:34s} eps {e:10.6f}   {np.median(times) * 1e3:8.1f} ms   {np.median(ratios):6.1f} x "
-              f"[{min(ratios):4.1f}-{max(ratios):4.1f}]   {cert}")
+              f"[{min(ratios):4.1f}-{max(ratios):4.1f}]   {cert}{extra}")
     return 0
 
 
