@@ -10,8 +10,9 @@ Measured in one run on this machine:
   the controller overhead ratio = physics-only steps/s over full-loop steps/s (target <= 2);
 * real-time factor = simulated seconds per wall second of the full loop, for 4 and 8 agents on
   the LDEF scenario mesh (CoACD hulls) and on a cube;
-* each scene: best of ``--repeats`` alternating runs (full loop, then its replay) from the same
-  squeezed state, so that a busy machine disturbs the ratio less;
+* each scene: ``--repeats`` alternating runs (full loop, then its replay) from the same squeezed
+  state; the overhead is the median over the repeats of each full run over the replay right
+  after it (with the range), so that the machine's speed drifting during a run disturbs it less;
 * CoACD cold (empty cache) vs cached on the LDEF mesh.
 """
 
@@ -116,11 +117,16 @@ def bench_scene(name, mesh_path, n_agents, mass, seconds, repeats=5):
             d.xfrc_applied[:] = xf
             mujoco.mj_step(m, d, K)
         phys_t.append((time.perf_counter() - t0) / (len(inputs) * K))
-    full, phys = 1.0 / min(full_t), 1.0 / min(phys_t)
-    ctrl_us = 1e6 * K * (min(full_t) - min(phys_t))
+    # each full run against the replay right after it (the machine's speed drifts within a run:
+    # a ratio of two best times taken seconds apart measures the drift too); median over repeats
+    ratios = sorted(f / p for f, p in zip(full_t, phys_t))
+    ratio = float(np.median(ratios))
+    full, phys = 1.0 / float(np.median(full_t)), 1.0 / float(np.median(phys_t))
+    ctrl_us = 1e6 * K * float(np.median([f - p for f, p in zip(full_t, phys_t)]))
     print(f"{name:<22} agents {n_agents:>2} (touched {touched})  hulls {nh:>2}  physics-only {phys:>8.0f} steps/s  "
-          f"full loop {full:>7.0f} steps/s  overhead x{phys / full:4.2f}  real-time x{full * sim.dt:6.1f}  "
-          f"(controller {ctrl_us:4.0f} us per control step; LP solves {(sim.alloc.solves - lp0) / repeats:.0f} per run)")
+          f"full loop {full:>7.0f} steps/s  overhead x{ratio:4.2f} [{ratios[0]:4.2f}-{ratios[-1]:4.2f}]  "
+          f"real-time x{full * sim.dt:6.1f}  (controller {ctrl_us:4.0f} us per control step; "
+          f"LP solves {(sim.alloc.solves - lp0) / repeats:.0f} per run)")
     return phys, full
 
 
@@ -148,7 +154,7 @@ def bench_coacd():
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per measurement")
-    ap.add_argument("--repeats", type=int, default=5, help="alternating full/physics runs per scene (best of)")
+    ap.add_argument("--repeats", type=int, default=7, help="alternating full/physics runs per scene (median ratio)")
     ap.add_argument("--no-coacd", action="store_true", help="skip the cold CoACD run (about a minute)")
     ap.add_argument("--no-parallel", action="store_true", help="skip the parallel speed-up (scripts/bench_parallel.py)")
     a = ap.parse_args()
