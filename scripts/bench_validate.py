@@ -86,8 +86,8 @@ def squeezed_sim(mesh_path, n_agents, mass, over=None):
 
 
 def bench_scene(name, mesh_path, n_agents, mass, seconds, repeats=5):
-    """Best of ``repeats`` alternating runs of the full loop and of its physics-only replay (the
-    machine is shared: the best run of each is the least disturbed one)."""
+    """``repeats`` alternating runs of the full loop and of its physics-only replay; the overhead
+    is the median of each pair's ratio (the machine is shared and its speed drifts)."""
     sim, nh = squeezed_sim(mesh_path, n_agents, mass)
     touched = int(sim.touched.sum())
     saved = sim.save()

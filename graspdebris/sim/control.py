@@ -14,8 +14,9 @@ The contact forces come from :class:`Allocator`: the debris wrench (mass x comma
 acceleration, and a PD torque on the debris attitude) shared by the minimal-internal-force
 LP (the same problem as ``graspdebris.grasp.forces.allocate_forces``, with the thrust ball
 replaced by 26 planes and the matrices built once), re-solved only when the linear map leaves
-the cones or the thrust limits; in between, the precomputed linear map (the pseudo-inverse of
-the grasp map) carries the corrections.
+the cones or the thrust limits; in between, the secant of the last two LP solutions (along
+their wrench change: the LP's solution is piecewise linear in the wrench, so it follows a burn's
+ramp) and the precomputed pseudo-inverse of the grasp map (the rest) carry the corrections.
 """
 
 from __future__ import annotations
