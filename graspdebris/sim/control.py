@@ -93,6 +93,11 @@ class Allocator:
         self.G = G
         self.P = np.linalg.pinv(G)
         self.lever = max(float(np.max(np.linalg.norm(self.p, axis=1))), 1e-6)
+        # contacts whose wrenches do not span R^6 (two contacts, or all on a line): the part of a
+        # wrench outside their span no contact forces give (the pseudo-inverse drops it silently)
+        Rp = np.eye(6) - G @ self.P
+        Rp[:, 3:] /= self.lever  # applied to w with its torque over the lever (force units)
+        self._outside = Rp if np.abs(Rp).max() > 1e-9 else None
         self._wsq = np.array([1.0, 1.0, 1.0] + [1.0 / self.lever**2] * 3)  # squared wrench distance weights
         self._last: tuple | None = None  # (w, f_min, f, w normalised)
         self._bad: tuple | None = None  # (w normalised, f_min) of the last infeasible LP
@@ -127,6 +132,11 @@ class Allocator:
         """-> (forces (n, 3) body frame, feasible). Infeasible: the linear map's forces projected
         into the cones."""
         w = np.concatenate((force, torque))
+        if self._outside is not None:
+            r = self._outside @ w  # force units: N, N m over the lever
+            if r @ r > (1e-3 * self.scale) ** 2:  # no contact forces give this wrench
+                self.infeasible += 1
+                return self.project(self._fallback(w), f_min), False
         last = self._last
         if last is not None and last[1] == f_min:  # fast path: the linear map, if admissible
             d0 = w - last[0]

@@ -58,3 +58,18 @@ def test_secant_answers_inside_the_cones_with_fewer_solves_and_misses():
     assert with_secant.solves <= 0.7 * plain.solves, (with_secant.solves, plain.solves)
     assert missed_s < missed_p, (missed_s, missed_p)
     # measured: 7 vs 13 solves, 24 vs 48 answers off the wrench
+
+
+def test_a_wrench_outside_the_contacts_span_is_infeasible_without_an_lp():
+    """Two contacts on the x axis give no torque about x: the pseudo-inverse would silently drop
+    it, so the allocator must say no (the disturbance tests judge the grip by that answer)."""
+    p = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    alloc = Allocator(p, p, MU, 8, MARGIN, 150.0, 20.0, 10.0)
+    f, ok = alloc(np.zeros(3), np.array([1.0, 0.0, 0.0]), F_MIN)
+    assert not ok and alloc.solves == 0
+    fn = (f * alloc.d).sum(axis=1)
+    assert fn.min() >= F_MIN - 1e-9  # still something an agent can push: projected into the cones
+    # a squeeze with a little push along y is in their span (friction at both pads)
+    f, ok = alloc(np.array([0.0, 0.2, 0.0]), np.zeros(3), F_MIN)
+    assert ok and alloc.solves == 1
+    assert np.allclose((alloc.G @ f.ravel())[:3], [0.0, 0.2, 0.0], atol=1e-9)
