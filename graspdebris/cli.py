@@ -7,6 +7,7 @@ Errors: a library GraspDebrisError becomes one line ``Error: ...`` on stderr and
 from __future__ import annotations
 
 import functools
+import math
 import os
 from enum import Enum
 from pathlib import Path
@@ -15,6 +16,7 @@ from typing import Optional
 import typer
 
 from .errors import FormationError, GraspDebrisError, UsageError
+from .io import check_outputs
 from .summaries import _fmt, metrics_table, plan_summary, scenarios_table, validation_summary
 
 app = typer.Typer(
@@ -105,8 +107,8 @@ def score(
     mu: Optional[float] = typer.Option(None, "--mu", help="Friction coefficient (overrides [grasp] friction)."),
     edges: Optional[int] = typer.Option(None, "--edges", help="Friction-cone edges (overrides [grasp] cone_edges)."),
     index: int = typer.Option(0, "--index", help="Formation index when FORMATION is a plan."),
-    units: Units = typer.Option(Units.m, "--units", help="Units of the mesh file."),
-    scale: float = typer.Option(1.0, "--scale", help="Extra scale factor for the mesh."),
+    units: Optional[Units] = typer.Option(None, "--units", help="Units of the mesh file (default m; a plan: its own)."),
+    scale: Optional[float] = typer.Option(None, "--scale", help="Extra scale factor for the mesh (default 1; a plan: its own)."),
     record: Optional[Path] = typer.Option(None, "--record", help="Write a Rerun recording (.rrd)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
 ):
@@ -115,13 +117,18 @@ def score(
     from .grasp.quality import score_formation
     from .io import dumps, load_formation
 
+    check_outputs(record)
+    if record is not None and record.suffix.lower() != ".rrd":
+        raise UsageError(f"--record {record}: must end in .rrd")
     form, plan = load_formation(formation, index)
     base = plan.get("config") if plan else None
-    if plan:
-        units_v = plan.get("units", units.value)
-        scale_v = float(plan.get("scale", scale))
+    if plan:  # a plan's formations are in its own units and scale
+        units_v, scale_v = plan.get("units", "m"), float(plan.get("scale", 1.0))
+        if (units is not None and units.value != units_v) or (scale is not None and scale != scale_v):
+            raise UsageError(f"--units/--scale: {formation} is a plan made with units {units_v}, scale {scale_v:g}, "
+                             "and its formations are in those: omit the options")
     else:
-        units_v, scale_v = units.value, scale
+        units_v, scale_v = (units.value if units is not None else "m"), (1.0 if scale is None else scale)
     cfg = _config(config, _grasp_overrides(mu, edges), base=base)
     debris = load_debris(mesh, cfg, units_v, scale_v if not (plan and cfg.get("debris", "size")) else 1.0)
     _warn(debris.warnings)
@@ -203,6 +210,9 @@ def plan(
         raise UsageError(f"--time-limit {time_limit}: must be > 0")
     if validate_top is not None and validate_top < 1:
         raise UsageError(f"--validate-top {validate_top}: must be >= 1")
+    check_outputs(output, record)  # before the search, not after it
+    if record is not None and record.suffix.lower() != ".rrd":
+        raise UsageError(f"--record {record}: must end in .rrd")
     base = None
     units_v, scale_v = "m", 1.0
     if scenario is not None:
@@ -281,13 +291,20 @@ def validate(
     workers: Optional[int] = typer.Option(None, "--workers", help="With --top: worker processes (default: all cores)."),
     scenario: Optional[str] = typer.Option(None, "--scenario",
                                            help="Bundled scenario whose [validate], [sim] and [orbit] apply over the plan's (then --config)."),
+    burn_window: Optional[float] = typer.Option(
+        None, "--burn-window",
+        help="Simulate the first S seconds of each burn and extrapolate ([validate] burn_window; 0: full burns, minutes each)."),
 ):
     """Fly a planned formation through approach, burns, coast and disturbance tests in MuJoCo; score it."""
     from .io import dumps, load_plan, write_json
 
+    check_outputs(output, record, snapshot, export_scene)  # before the simulation, not after it
+    if burn_window is not None and not (burn_window >= 0 and math.isfinite(burn_window)):
+        raise UsageError(f"--burn-window {burn_window}: must be >= 0 s (0: full burns)")
+    window = {"validate": {"burn_window": burn_window}} if burn_window is not None else None
     if top is not None:
         return _validate_top(plan_file, top, workers, config, output, mesh, json_out, strict,
-                             index, record, export_scene, snapshot, scenario)
+                             index, record, export_scene, snapshot, scenario, window)
     if workers is not None:
         raise UsageError("--workers works with --top K (one formation runs in one process)")
     if index < 0:
@@ -298,7 +315,7 @@ def validate(
     if snapshot is not None:
         os.environ.setdefault("MUJOCO_GL", "egl")
     plan_d = load_plan(plan_file)
-    cfg = _config(config, base=_plan_base(plan_d, scenario))
+    cfg = _config(config, window, base=_plan_base(plan_d, scenario))
     from .sim.validate import ValidateOptions, run_validation
 
     opts = ValidateOptions(plan_path=str(plan_file), mesh_path=str(mesh) if mesh else None, record=record is not None,
@@ -371,6 +388,19 @@ def _progress(total: int, label: str, quiet: bool):
     return (lambda i, r: prog.advance(task)), prog
 
 
+def _status(label: str, quiet: bool):
+    """A spinner with ``label`` on stderr while a long step without a progress count runs (only
+    on a terminal, never with --json)."""
+    import contextlib
+
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    if quiet or not console.is_terminal:
+        return contextlib.nullcontext()
+    return console.status(label)
+
+
 def _parallel_checks(workers: Optional[int], ray: Optional[str], plot: Optional[Path]) -> int:
     """Fail fast (before any simulation) on bad --workers, a missing Ray or matplotlib."""
     from .robust.runner import _check_reachable, _import_ray, default_workers
@@ -416,6 +446,7 @@ def sweep(
         raise UsageError(f"--runs must be >= 1 (got {runs})")
     if seed is not None and seed < 0:
         raise UsageError(f"--seed must be >= 0 (got {seed})")
+    check_outputs(output, record, plot)  # before the runs, not after them
     if record is not None and record.suffix.lower() != ".rrd":
         raise UsageError(f"--record {record}: must end in .rrd")
     n_workers = _parallel_checks(workers, ray, plot)
@@ -479,9 +510,11 @@ def study(
         raise UsageError(f"--planned must be in 0..{formations} (got {planned})")
     if seed < 0:
         raise UsageError(f"--seed must be >= 0 (got {seed})")
+    check_outputs(output, plan_output, plot)  # before the study, not after it
     n_workers = _parallel_checks(workers, ray, plot)
     cfg = _config(config, {"agents": {"count": agents}} if agents is not None else None)
-    plan, warnings = make_study_plan(mesh, cfg, formations, seed, planned, units.value, scale)
+    with _status(f"planning {formations} formations", json_out):
+        plan, warnings = make_study_plan(mesh, cfg, formations, seed, planned, units.value, scale)
     _warn(warnings)
     if plan_output is not None:
         write_json(plan_output, plan)
@@ -640,7 +673,7 @@ def _plan_base(plan_d: dict, scenario: Optional[str]) -> dict:
 
 def _validate_top(plan_file: Path, top: int, workers: Optional[int], config: Optional[Path], output: Path,
                   mesh: Optional[Path], json_out: bool, strict: bool, index: int, record, export_scene, snapshot,
-                  scenario: Optional[str] = None):
+                  scenario: Optional[str] = None, window: dict | None = None):
     """``validate --top K``: formations 0..K-1 in parallel, one report {"version", "plan", "results"}."""
     from .io import dumps, load_plan, write_json
     from .robust.parallel import validate_top
@@ -654,7 +687,9 @@ def _validate_top(plan_file: Path, top: int, workers: Optional[int], config: Opt
             raise UsageError(f"{name} works on one formation: use --index instead of --top")
     n_workers = _parallel_checks(workers, None, None)
     plan_d = load_plan(plan_file)
-    cfg = _config(config, base=_plan_base(plan_d, scenario))
+    cfg = _config(config, window, base=_plan_base(plan_d, scenario))
+    if top > len(plan_d["formations"]):
+        _warn([f"--top {top}: the plan has {len(plan_d['formations'])} formations; validating all of them"])
     on_result, bar = _progress(min(top, len(plan_d["formations"])), "validate", json_out)
     with bar:
         res = validate_top(plan_d, cfg, top, workers=n_workers, plan_path=str(plan_file),

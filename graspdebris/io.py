@@ -94,6 +94,25 @@ def dumps(obj) -> str:
     return json.dumps(_finite_json(obj), indent=2, allow_nan=False)
 
 
+def check_outputs(*paths) -> None:
+    """Fail at once (OutputError, one line) for an output path that cannot take a file: a
+    directory, or a parent that is a file or that exists but cannot be written. Commands call
+    it before any work, so that a long run is not lost at the final write."""
+    for path in paths:
+        if path is None:
+            continue
+        p = Path(path)
+        if p.is_dir():
+            raise OutputError(f"{p}: is a directory, not an output file")
+        parent = p.parent
+        while not parent.exists() and parent != parent.parent:
+            parent = parent.parent
+        if not parent.is_dir():
+            raise OutputError(f"{p}: cannot write ({parent} is not a directory)")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise OutputError(f"{p}: cannot write (permission denied in {parent})")
+
+
 @contextmanager
 def atomic_output(path: str | Path):
     """Yield a temporary path beside ``path``; when the block succeeds the file gets the mode

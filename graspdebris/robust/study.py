@@ -280,9 +280,12 @@ def format_study(res: StudyResult) -> str:
         lines.append("task-oriented vs generic metric: undecided here (the outcomes do not vary: every formation "
                      "held or every one failed; try more formations or runs, or other [validate] limits)")
     else:
-        better = "task quality" if task > eps else "epsilon"
         pt, pe = by["task_linf"]["p_value"], by["epsilon_linf"]["p_value"]
         weak = "" if min(pt, pe) < 0.05 else " (neither correlation is significant at 5%: more formations/runs)"
+        if abs(task - eps) <= 1e-9:  # the same ranking of these formations: no winner
+            verdict = "both rank these formations the same"
+        else:
+            verdict = f"{'task quality' if task > eps else 'epsilon'} ranks these formations closer to the physics"
         lines.append(f"task-oriented vs generic metric (Linf): Spearman {task:.3f} (p {pt:.2g}) vs {eps:.3f} "
-                     f"(p {pe:.2g}): {better} ranks these formations closer to the physics{weak}")
+                     f"(p {pe:.2g}): {verdict}{weak}")
     return "\n".join(lines)

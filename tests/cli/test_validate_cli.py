@@ -121,3 +121,16 @@ def test_scenario_and_workers_usage(tmp_path, cube_path):
     res = runner.invoke(app, ["validate", str(plan), "--workers", "2", "-o", str(tmp_path / "r.json")])
     assert res.exit_code == 2 and "--workers works with --top" in res.output
     assert not (tmp_path / "r.json").exists()
+
+
+def test_burn_window_option(tmp_path, cube_path):
+    # the plan's config flies full burns; --burn-window overrides it (and --config)
+    plan = _plan_file(tmp_path, cube_path, CUBE6_POS, CUBE6_NRM, {"validate": {"burn_window": 0.0}})
+    out = tmp_path / "r.json"
+    res = runner.invoke(app, ["validate", str(plan), "--output", str(out), "--burn-window", "1"])
+    assert res.exit_code == 0, res.output
+    rep = json.loads(out.read_text())
+    assert all(b["extrapolated"] for b in rep["burns"])
+    assert "burn_window = 1 s" in res.stdout
+    res = runner.invoke(app, ["validate", str(plan), "--output", str(out), "--burn-window", "-1"])
+    assert res.exit_code == 2 and "--burn-window -1.0: must be >= 0 s" in res.stderr
