@@ -315,26 +315,34 @@ class _InnerHull:
         ks = packed >> bits
         if np.any(ks[0::2] != ks[1::2]) or np.any(ks[1:-1:2] == ks[2::2]):
             raise _HullError("horizon is not a closed manifold")
-        if F + m > len(self.V):
-            self._reserve(m)
+        # the new facets take the slots of the ones they replace first (no dead rows in the
+        # arrays, and neighbours stay close in memory), the rest go at the end
+        nv = len(vf)
+        if m >= nv:
+            ids = np.concatenate([vf, np.arange(F, F + m - nv)]).astype(_IDX, copy=False)
+            dead, grow = vf[:0], m - nv
+        else:
+            ids, dead, grow = vf[:m], vf[m:], 0
+        if F + grow > len(self.V):
+            self._reserve(grow)
         pos = np.argmax(self.N[g] == src[:, None], axis=1)
-        self.N[g, pos] = F + ar  # the unseen neighbour now borders the new facet
+        self.N[g, pos] = ids  # the unseen neighbour now borders the new facet
         newN = np.empty((m, d), dtype=_IDX)
         newN[ar, ih] = g
-        q1, r1 = np.divmod(o[0::2], d)  # (facet, slot) of each sub-ridge pair
-        q2, r2 = np.divmod(o[1::2], d)
-        newN[q1, r1] = q2 + F
-        newN[q2, r2] = q1 + F
-        self.V[F : F + m] = newV
-        self.N[F : F + m] = newN
+        q, r = np.divmod(o, d)  # (facet, slot) of each sub-ridge end; pairs are adjacent
+        newN[q[0::2], r[0::2]] = ids[q[1::2]]
+        newN[q[1::2], r[1::2]] = ids[q[0::2]]
+        self.V[ids] = newV
+        self.N[ids] = newN
         En /= nn
-        self.E[:, F : F + m] = En
-        self.open[F : F + m] = -En[d]
-        self.open[vf] = np.inf
-        self.E[:, vf] = 0.0
-        self.E[d, vf] = -np.inf
-        self.nfac += m
-        self.ndead += len(vf)
+        self.E[:, ids] = En
+        self.open[ids] = -En[d]
+        if len(dead):
+            self.open[dead] = np.inf
+            self.E[:, dead] = 0.0
+            self.E[d, dead] = -np.inf
+            self.ndead += len(dead)
+        self.nfac += grow
         if self.ndead > self.nfac // 4 and self.nfac > 512:  # dead rows cost every O(F) pass
             self._compact()
 
