@@ -12,6 +12,7 @@ along the burn axis (DESIGN.md section 7). Everything else is sampled at the con
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import mujoco
@@ -37,6 +38,18 @@ THRUST_HEADROOM = 0.9  # the allocation keeps each agent within this fraction of
 
 
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+# MuJoCo's own warnings (e.g. "Nan, Inf or huge value in QACC"): without a handler it prints them
+# on stdout (into --json output) and appends them to MUJOCO_LOG.TXT in the working directory.
+# The runner detects what they mean (Unstable), so they are kept here, the last few, instead.
+MUJOCO_WARNINGS: deque = deque(maxlen=20)
+
+
+def quiet_mujoco_warnings() -> None:
+    """Route MuJoCo's warnings into MUJOCO_WARNINGS (unless the process already has a handler)."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(MUJOCO_WARNINGS.append)
 
 
 class Unstable(Exception):
@@ -70,6 +83,7 @@ class FormationSim:
     edits_model = False  # a subclass that edits scene.model's masses before __init__ sets it
 
     def __init__(self, scene: Scene, debris, cfg, gains: Gains | None = None, log: LogBuffer | None = None):
+        quiet_mujoco_warnings()
         self.s = scene
         self.m = scene.model
         self.d = mujoco.MjData(self.m)

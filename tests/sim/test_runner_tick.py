@@ -122,3 +122,20 @@ def test_tick_impulse_from_momentum_equals_the_per_step_constraint_sum(squeezed)
         slow += sim.d.qfrc_constraint[dd : dd + 3]
     sim.dist_wrench[:] = 0.0
     assert np.allclose(fast, slow, rtol=1e-9, atol=0.0), (fast, slow)
+
+
+def test_mujoco_warnings_do_not_print_or_write_a_log(tmp_path, monkeypatch, capfd, squeezed):
+    """MuJoCo's default warning handler prints on stdout (into --json output) and writes
+    MUJOCO_LOG.TXT in the working directory; the simulator routes them into a buffer."""
+    import mujoco
+
+    from graspdebris.sim.runner import MUJOCO_WARNINGS
+
+    monkeypatch.chdir(tmp_path)
+    m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><freejoint/><geom size='0.1'/></body></worldbody></mujoco>")
+    d = mujoco.MjData(m)
+    d.qvel[:] = 1e300
+    mujoco.mj_step(m, d)  # "Nan, Inf or huge value in QVEL ..."
+    assert any("unstable" in w for w in MUJOCO_WARNINGS)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert "WARNING" not in capfd.readouterr().out
