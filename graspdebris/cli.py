@@ -120,6 +120,8 @@ def score(
     check_outputs(record)
     if record is not None and record.suffix.lower() != ".rrd":
         raise UsageError(f"--record {record}: must end in .rrd")
+    if index < 0:  # as validate and sweep say it
+        raise UsageError(f"--index {index}: must be >= 0")
     form, plan = load_formation(formation, index)
     base = plan.get("config") if plan else None
     if plan:  # a plan's formations are in its own units and scale

@@ -102,3 +102,10 @@ def test_study_says_so_when_both_metrics_rank_alike():
     metrics = tuple(m(n, 0.5 if n == "task_linf" else 0.9) for n in METRICS)
     text = format_study(StudyResult({}, 2, 0, Backend("serial", 1, None), (), metrics, 1.0))
     assert "epsilon ranks these formations closer to the physics" in text
+
+
+def test_score_negative_index_is_a_usage_error_as_in_validate(cube_path, plan_file):
+    code, err = _run(["score", cube_path, plan_file, "--index", "-1"])
+    assert code == 2 and err.strip() == "Error: --index -1: must be >= 0"
+    code, err = _run(["validate", plan_file, "--index", "-1"])
+    assert code == 2 and err.strip() == "Error: --index -1: must be >= 0"
