@@ -14,9 +14,8 @@ The contact forces come from :class:`Allocator`: the debris wrench (mass x comma
 acceleration, and a PD torque on the debris attitude) shared by the minimal-internal-force
 LP (the same problem as ``graspdebris.grasp.forces.allocate_forces``, with the thrust ball
 replaced by 26 planes and the matrices built once), re-solved only when the linear map leaves
-the cones or the thrust limits; in between, the secant of the last two LP solutions (along
-their wrench change: the LP's solution is piecewise linear in the wrench, so it follows a burn's
-ramp) and the precomputed pseudo-inverse of the grasp map (the rest) carry the corrections.
+the cones or the thrust limits; in between, the precomputed linear map (the pseudo-inverse of
+the grasp map) carries the corrections.
 """
 
 from __future__ import annotations
@@ -34,7 +33,6 @@ def _thrust_dirs() -> np.ndarray:
     return g / np.linalg.norm(g, axis=1, keepdims=True)
 
 
-_SEC_SLACK = 0.1  # secant predictions may use this fraction of the slack beyond the margin cone
 _DIRS = _thrust_dirs()
 _DIRS_T = np.ascontiguousarray(_DIRS.T)
 
@@ -101,16 +99,14 @@ class Allocator:
         self._wsq = np.array([1.0, 1.0, 1.0] + [1.0 / self.lever**2] * 3)  # squared wrench distance weights
         self._last: tuple | None = None  # (w, f_min, f, w normalised)
         self._bad: tuple | None = None  # (w normalised, f_min) of the last infeasible LP
-        self._sec: tuple | None = None  # (dw / |dw|^2, dw, df) between the last two LP solutions
         self.solves = 0
         self.infeasible = 0
 
-    def _in_cones(self, f: np.ndarray, f_min: float, strict: bool = False) -> bool:
+    def _in_cones(self, f: np.ndarray, f_min: float) -> bool:
         # the LP sits on the margin cone; its linear corrections may use half the remaining slack
-        # (strict: what the LP itself allows, to round-off)
-        loose = (self.margin + _SEC_SLACK * (1.0 - self.margin)) * self.mu if strict else 0.5 * (1.0 + self.margin) * self.mu
+        loose = 0.5 * (1.0 + self.margin) * self.mu
         fn = (f * self.d).sum(axis=1)
-        if not fn.min() >= (1.0 - _SEC_SLACK if strict else 0.5) * f_min - 1e-9:  # (as (fn >= ...).all(), NaN included)
+        if not fn.min() >= 0.5 * f_min - 1e-9:  # (the same test as (fn >= ...).all(), NaN included)
             return False
         # |f_t|^2 = |f|^2 - fn^2 <= (loose fn)^2
         return bool(((f * f).sum(axis=1) <= (1.0 + loose * loose) * (fn * fn) + 1e-12).all())
@@ -141,16 +137,6 @@ class Allocator:
         if last is not None and last[1] == f_min:  # fast path: the linear map, if admissible
             d0 = w - last[0]
             if (d0 * d0) @ self._wsq <= (self.reuse * self.scale) ** 2:  # torques over the lever
-                sec = self._sec
-                if sec is not None:
-                    # along the change between the last two LP wrenches, the secant of their
-                    # solutions: the LP solution is piecewise linear in the wrench, so this
-                    # follows it while its active set holds (a burn's ramp); accepted only as
-                    # the LP would have it: normal forces >= f_min, inside the margin cones
-                    s = float(d0 @ sec[0])
-                    f = last[2] + s * sec[2] + (self.P @ (d0 - s * sec[1])).reshape(-1, 3)
-                    if self._in_cones(f, f_min, strict=True) and self._fits(f, agent_accel):
-                        return f, True
                 f = self._predict(last, d0)
                 if self._in_cones(f, f_min) and self._fits(f, agent_accel):
                     return f, True
@@ -173,13 +159,6 @@ class Allocator:
             self.infeasible += 1
             self._bad = (wn, f_min)
             return self.project(self._fallback(w), f_min), False
-        prev = self._last
-        self._sec = None
-        if prev is not None and prev[1] == f_min:
-            dw = w - prev[0]
-            n2 = float(dw @ dw)
-            if n2 > 0.0:
-                self._sec = (dw / n2, dw, f - prev[2])
         self._last = (w, f_min, f, wn)
         self._bad = None
         return f, True

@@ -1,6 +1,5 @@
 """The contact-force allocator of the burn controller (graspdebris.sim.control.Allocator): every
-answer respects the cones, and on a burn's ramp the secant of its last two LP solutions saves LP
-solves (scipy's linprog costs about 3 ms a call) and answers that miss the wrench."""
+answer respects the cones on a burn's ramp, and a wrench outside the contacts' span is refused."""
 
 import numpy as np
 import pytest
@@ -13,13 +12,6 @@ pytestmark = pytest.mark.sim
 P = np.array([[1, 0.2, 0.1], [-1, -0.1, 0.2], [0.1, 1, -0.2], [-0.2, -1, 0.1], [0.2, 0.1, 1], [-0.1, 0.2, -1]], float)
 N = np.round(P)
 MU, MARGIN, F_MIN = 0.5, 0.6, 0.5
-
-
-class _NoSecant(Allocator):
-    def __call__(self, *a, **k):
-        out = super().__call__(*a, **k)
-        self._sec = None
-        return out
 
 
 def _ramp(alloc):
@@ -51,13 +43,13 @@ def _check(alloc, runs) -> int:
     return missed
 
 
-def test_secant_answers_inside_the_cones_with_fewer_solves_and_misses():
-    args = (P, N, MU, 8, MARGIN, 150.0, 20.0, 40.0)
-    with_secant, plain = Allocator(*args), _NoSecant(*args)
-    missed_s, missed_p = _check(with_secant, _ramp(with_secant)), _check(plain, _ramp(plain))
-    assert with_secant.solves <= 0.7 * plain.solves, (with_secant.solves, plain.solves)
-    assert missed_s < missed_p, (missed_s, missed_p)
-    # measured: 7 vs 13 solves, 24 vs 48 answers off the wrench
+def test_ramp_answers_inside_the_cones_with_few_lp_solves():
+    alloc = Allocator(P, N, MU, 8, MARGIN, 150.0, 20.0, 40.0)
+    missed = _check(alloc, _ramp(alloc))
+    # measured: 13 LP solves in 100 ticks, 48 answers off the wrench (the projected fallback
+    # between two solves)
+    assert 1 <= alloc.solves <= 20
+    assert missed <= 60
 
 
 def test_a_wrench_outside_the_contacts_span_is_infeasible_without_an_lp():
