@@ -206,6 +206,8 @@ def plan(
         check_objective(objective)
     if top is not None and not 1 <= top <= 100:
         raise UsageError(f"--top {top}: must be between 1 and 100")
+    if seed is not None and seed < 0:  # as sweep and study say it
+        raise UsageError(f"--seed must be >= 0 (got {seed})")
     if max_evaluations is not None and max_evaluations < 1:
         raise UsageError(f"--max-evaluations {max_evaluations}: must be >= 1")
     if time_limit is not None and not time_limit > 0:

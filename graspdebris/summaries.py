@@ -51,6 +51,7 @@ def plan_summary(plan: dict, output: Path) -> str:
         + (", rejected: " + ", ".join(f"{k} {v}" for k, v in s["rejected"].items()) if s["rejected"] else "")
         + f"), {s['evaluations']} exact evaluations, {s['seconds']:.1f} s ({s['stopped']})",
     ]
+    lines += auto_lines(s)
     for i, f in enumerate(plan["formations"]):
         m, b = f["metrics"], f["burn_forces"]
         lines.append(
@@ -62,6 +63,19 @@ def plan_summary(plan: dict, output: Path) -> str:
     lines += rerank_lines(plan)
     lines.append(f"  written to {output}")
     return "\n".join(lines)
+
+
+def auto_lines(search: dict) -> list[str]:
+    """Why ``--agents auto`` chose its count: the counts tried, their best objective, the target."""
+    a = search.get("auto")
+    if not a:
+        return []
+    tried = ", ".join(f"{t['agents']}: {_fmt(t['value'])}{'' if t['force_closure'] else ' (open)'}" for t in a["tried"])
+    target = a.get("target_quality")
+    goal = f"[planner] target_quality {_fmt(target)}" if target is not None else "the target quality"
+    why = (f"the fewest agents whose best force-closure formation reaches {goal}" if a["reached_target"]
+           else f"none reached {goal}: the best one")
+    return [f"  --agents auto: tried {tried} (best objective per count); chose {search['agents']}, {why}"]
 
 
 def rerank_lines(plan: dict) -> list[str]:

@@ -178,7 +178,7 @@ def plan_formations(
     }
     if auto_agents:
         search_info["auto"] = {"range": list(cfg["planner"]["agents_range"]), "reached_target": reached,
-                               "tried": auto_log}
+                               "target_quality": float(cfg["planner"]["target_quality"]), "tried": auto_log}
     plan = Plan(
         mesh=str(debris.path),
         mesh_sha256=debris.sha256,

@@ -144,3 +144,21 @@ def test_scenario_ldef_with_a_recording(tmp_path, fast):
         v = subprocess.run([exe, "rrd", "verify", str(tmp_path / "score.rrd")], capture_output=True, text=True,
                            timeout=120)
         assert v.returncode == 0, v.stderr
+
+
+def test_negative_seed_is_a_usage_error(tmp_path, cube_path):
+    r = run("plan", cube_path, "--seed", "-3", "--output", tmp_path / "p.json")
+    assert r.exit_code == 2 and r.stderr.strip() == "Error: --seed must be >= 0 (got -3)"
+    assert not (tmp_path / "p.json").exists()
+
+
+def test_agents_auto_says_why_it_chose_its_count(tmp_path, cube_path, fast):
+    out = tmp_path / "p.json"
+    r = run("plan", cube_path, "--agents", "auto", "--config", fast, "--max-evaluations", 40, "--output", out)
+    assert r.exit_code == 0, r.output
+    auto = json.loads(out.read_text())["search"]["auto"]
+    line = next(ln for ln in r.stdout.splitlines() if "--agents auto" in ln)
+    first = auto["tried"][0]
+    assert f"tried {first['agents']}: " in line and f"chose {len(json.loads(out.read_text())['formations'][0]['contacts'])}" in line
+    assert ("reaches [planner] target_quality" in line) == auto["reached_target"]
+    assert auto["target_quality"] == 0.05  # configs/default.toml
