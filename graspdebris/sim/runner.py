@@ -544,9 +544,9 @@ class FormationSim:
             self.steps += K
             self.t += tick_dt
         if pads:
-            self._hold_metrics(ps, pads, rots, rates, t_norms, R_ref, tick_dt, observer)
-        if presents:
-            self._contact_loss(ps, pads, presents, loss_ticks, tick_dt)
+            off = self._hold_metrics(ps, pads, rots, rates, t_norms, R_ref, tick_dt, observer)
+            if presents:
+                self._contact_loss(ps, off, presents, loss_ticks, tick_dt)
         ps.t1 = self.t
         if self.log is not None:
             self.log.span(name, log_t0, self.steps * self.dt)
@@ -555,10 +555,11 @@ class FormationSim:
         return ps
 
     def _hold_metrics(self, ps: PhaseStats, pads, rots, rates, t_norms, R_ref, tick_dt: float,
-                      observer: bool) -> None:
+                      observer: bool) -> np.ndarray:
         """A hold phase's per-tick measurements, all at once: slip (pad vs its hold point), debris
         rotation vs R_ref, peak rate, formation rotation (observer), thrust impulse (sums tick by
-        tick, as the loop would: np.cumsum adds in order)."""
+        tick, as the loop would: np.cumsum adds in order). -> the pads' offsets from their hold
+        points (k, n, 3), debris frame."""
         off = np.asarray(pads) - self.hold_b  # (k, n, 3)
         ps.slip.extend(np.sqrt((off * off).sum(axis=2)))  # np.linalg.norm's sum, bit for bit
         c_rot = 0.5 * (np.einsum("kij,ij->k", np.asarray(rots), R_ref) - 1.0)  # cos of the angle
@@ -571,13 +572,14 @@ class FormationSim:
         cum = np.cumsum(np.concatenate([ps.thrust_impulse[None], np.asarray(t_norms) * tick_dt]), axis=0)
         ps.thrust_impulse_series.extend(cum[:-1])
         ps.thrust_impulse = cum[-1].copy()
+        return off
 
-    def _contact_loss(self, ps: PhaseStats, pads, presents, loss_ticks: int, tick_dt: float) -> None:
-        """Contacts lost in a thrusting phase, from its per-tick pads and MuJoCo contact presence: an
+    def _contact_loss(self, ps: PhaseStats, off, presents, loss_ticks: int, tick_dt: float) -> None:
+        """Contacts lost in a thrusting phase, from its per-tick pad offsets from their hold points
+        (k, n, 3), debris frame, and MuJoCo contact presence: an
         agent is lost once its pad has been away for ``loss_ticks`` ticks in a row (``contact_loss_time``),
         at the first of those ticks. A contact flickering at sub-micron separations is not lost: the
         pad must also be PRESENCE_TOL out from its hold point along the normal."""
-        off = np.asarray(pads) - self.hold_b  # (k, n, 3)
         away = ~(np.asarray(presents) | ((off * self.normal_b).sum(axis=2) <= PRESENCE_TOL))  # NaN: away
         if len(away) < loss_ticks or not away.any():
             return

@@ -14,7 +14,7 @@ def _score(pads, presents, loss_ticks, tick_dt=0.02):
     sim = SimpleNamespace(n=n, hold_b=np.zeros((n, 3)), normal_b=np.tile([0.0, 0.0, 1.0], (n, 1)))
     ps = PhaseStats("burn1", 0.0)
     ps.times = [k * tick_dt for k in range(len(pads))]
-    FormationSim._contact_loss(sim, ps, list(pads), list(presents), loss_ticks, tick_dt)
+    FormationSim._contact_loss(sim, ps, pads - sim.hold_b, list(presents), loss_ticks, tick_dt)
     return ps.lost
 
 
