@@ -374,15 +374,21 @@ def scenarios(
         typer.echo(scenarios_table(rows))
 
 
+def _tty_stderr(quiet: bool):
+    """A rich Console on stderr for progress display, or None (--json, or stderr not a terminal)."""
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    return None if quiet or not console.is_terminal else console
+
+
 def _progress(total: int, label: str, quiet: bool):
     """(callback(i, result), context manager) for a rich progress bar on stderr; a no-op with
     --json, for a single job, or when stderr is not a terminal."""
     import contextlib
 
-    from rich.console import Console
-
-    console = Console(stderr=True)
-    if quiet or total <= 1 or not console.is_terminal:
+    console = _tty_stderr(quiet)
+    if console is None or total <= 1:
         return (lambda i, r: None), contextlib.nullcontext()
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -397,12 +403,8 @@ def _status(label: str, quiet: bool):
     on a terminal, never with --json)."""
     import contextlib
 
-    from rich.console import Console
-
-    console = Console(stderr=True)
-    if quiet or not console.is_terminal:
-        return contextlib.nullcontext()
-    return console.status(label)
+    console = _tty_stderr(quiet)
+    return contextlib.nullcontext() if console is None else console.status(label)
 
 
 def _parallel_checks(workers: Optional[int], ray: Optional[str], plot: Optional[Path]) -> int:
