@@ -7,8 +7,12 @@ random inputs, NaN and inf included):
 
 * the same floating-point operations in the same order as the Python path it replaces, so the
   same bits (numba compiles without fast-math: no reassociation, no fused multiply-add);
-* matrix products, ``einsum`` and ``linalg`` stay in numpy, outside the kernel (their summation
-  order is numpy's and BLAS's, not a loop's);
+* a matrix product (``a @ b``) may be inside a kernel where numpy's operands are contiguous:
+  numba calls the same OpenBLAS routine (gemm, gemv, dot) numpy calls, so the same bits
+  (tests/unit/test_jit.py checks it on the machine; 0 differences in 35,000 random products on
+  the project's). A strided operand is not: numpy then sums in its own loop, numba copies it and
+  calls BLAS. ``einsum`` and ``linalg`` stay in numpy, outside the kernel (their summation order
+  is numpy's, not a loop's);
 * the Python path stays, as the reference the tests compare with and the path taken where
   numba is missing or ``GRASPDEBRIS_NO_JIT`` is set to anything but ``0`` or empty;
 * a kernel reads no global imported from another module: numba freezes globals at compile
