@@ -23,6 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from ..jit import compiled
+from .collision_kernels import agent_pair, all_at_least, moves
+
 CHECK_RATE = 10.0  # Hz: how often the monitor looks (agents move mm per interval in the approach)
 
 
@@ -62,14 +65,15 @@ class MeshClearance:
         self.distance = np.full(n, np.inf)  # m, centre to mesh at the last query
         self.queries = 0  # closest-point queries run (for the cost measurement)
         self._half_margin = np.full(n, -np.inf)  # half of (distance - radius): a move below it is safe
+        self._moves, self._all_at_least = compiled(moves), compiled(all_at_least)
+        self._moved, self._lower = np.empty(n), np.empty(n)
 
     def query(self, centres_b) -> np.ndarray:
         """(n,) m: each body centre's distance to the mesh, from a fresh query where the body has
         moved by half its last margin (or is within its radius and has moved at all), else the
         last query's value less the move (a lower bound, above the radius)."""
         c = np.asarray(centres_b, float)
-        diff = c - self.last
-        moved = np.sqrt(np.einsum("ij,ij->i", diff, diff))  # NaN before the first query
+        moved = self._moved_since(c)  # NaN before the first query
         if (moved < self._half_margin).all():  # the usual case, in one test
             return self.distance - moved
         stale = ~(moved < self._half_margin) & (moved != 0.0)  # unmoved since an exact query: still exact
@@ -81,6 +85,20 @@ class MeshClearance:
             self.queries += 1
             moved[stale] = 0.0
         return self.distance - moved
+
+    def _moved_since(self, c) -> np.ndarray:
+        d = c - self.last
+        return np.sqrt((d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2])
+
+    def clear(self, centres_b) -> bool:
+        """Nothing to report without a query: every body has moved less than half its last margin
+        and ``query`` would give each a distance >= ``radius`` (False where a query must run)."""
+        c = np.asarray(centres_b, float)
+        if self._moves is not None:  # (the same floats, compiled)
+            return self._moves(c, self.last, self._half_margin, self.distance, self._moved, self._lower) and \
+                self._all_at_least(self._lower, self.radius)
+        moved = self._moved_since(c)
+        return bool((moved < self._half_margin).all() and ((self.distance - moved) >= self.radius).all())
 
 
 class CollisionMonitor:
@@ -100,6 +118,7 @@ class CollisionMonitor:
         self.geom2agent[self.body_geoms] = np.arange(n)
         self.seen: set = set()
         self._count = 0
+        self._pair = compiled(agent_pair)
 
     def due(self) -> bool:
         """True on every ``every``-th call (one call per control tick)."""
@@ -112,13 +131,20 @@ class CollisionMonitor:
         out = []
         nc = data.ncon
         if nc:
-            g = self.geom2agent[data.contact.geom[:nc]]  # (nc, 2): -1 where a geom is no agent body
-            if g.min(axis=1).max() >= 0:  # a contact between two bodies (rare: skip the rest)
+            pairs = data.contact.geom[:nc]
+            if self._pair is not None:  # (the same test, compiled)
+                g = self.geom2agent[pairs] if self._pair(pairs, self.geom2agent) else None
+            else:
+                g = self.geom2agent[pairs]  # (nc, 2): -1 where a geom is no agent body
+                g = g if g.min(axis=1).max() >= 0 else None
+            if g is not None:  # a contact between two bodies (rare: skip the rest)
                 for k in np.where(g.min(axis=1) >= 0)[0]:
                     pair = tuple(sorted(int(x) for x in g[k]))
                     if pair not in self.seen:
                         self.seen.add(pair)
                         out.append(Collision("agents", pair, float(t), float(data.contact.dist[k]), 0.0))
+        if self.clearance.clear(centres_b):
+            return out
         dist = self.clearance.query(centres_b)
         if dist.min() >= self.clearance.radius:
             return out

@@ -222,37 +222,45 @@ def _hold(sim, stats: PhaseStats, ticks: int, flight: HoldFlight) -> None:
     accel, f_min, observer, thrusting = flight.accel, flight.f_min, flight.observer, flight.thrusting
     f_min_of_t = callable(f_min)
     apply = sim._apply
+    # the loop's lookups once (a control tick is some 150 us of Python against MuJoCo's 130-250:
+    # each attribute chain here is a few tenths of a microsecond, scripts/tick_parts.py)
+    kinematics, presence, seen_of, cw_of = stepper.kinematics, sim.contact_query.presence, sensing.kinematics, stepper.cw_debris
+    delta_v, in_contact = sensing.delta_v, sensing.pads_in_contact
+    accel_of, angular_of, begin_tick = sensing.debris_acceleration, sensing.debris_angular_acceleration, sensing.begin_tick
+    hold_command, attitude_torques = ctrl.hold_command, ctrl.attitude_torques
+    max_thrust, thrusters, pos_ref, riders, attitude = sim.agents.max_thrust, sim.thrusters, flight.pos_ref, flight.riders, flight.attitude
+    dv_start = flight.dv_start
+    times, impulses, positions = stats.times.append, stats.impulse_series.append, stats.positions.append
     for _ in range(ticks):
-        tp = sim.time - t_start
-        sensing.begin_tick(sim.time)
-        truth = stepper.kinematics()
-        dmin = sim.contact_query.presence(present_ext)
-        seen = sensing.kinematics(truth)
-        cw_debris = stepper.cw_debris(seen)
+        now = stepper.time  # (sim.time)
+        tp = now - t_start
+        begin_tick(now)
+        truth = kinematics()
+        dmin = presence(present_ext)
+        seen = seen_of(truth)
+        cw_debris = cw_of(seen)
         if accel is None:
             a_w = zero3
-        elif flight.dv_start is None:
-            a_w = accel(tp, sensing.delta_v((imp - imp0) * dv_per_imp))
+        elif dv_start is None:
+            a_w = accel(tp, delta_v((imp - imp0) * dv_per_imp))
         else:
-            a_w = accel(tp, sensing.delta_v(flight.dv_start + (imp - imp0) * dv_per_imp))
+            a_w = accel(tp, delta_v(dv_start + (imp - imp0) * dv_per_imp))
         fm = f_min(tp) if f_min_of_t else f_min
-        thrust, ok = ctrl.hold_command(seen, a_w, fm, R_ref, flight.pos_ref, observer,
-                                       sensing.pads_in_contact(present, stepper.pad_force, truth.agent_rotation[:, :, 2]),
-                                       cw_debris,
-                                       sensing.debris_acceleration(stepper.debris_accel),
-                                       sensing.debris_angular_acceleration(stepper.debris_angular_accel),
-                                       None if flight.attitude is None else flight.attitude(seen, tp), flight.riders)
-        thrust, clipped, t_norm = saturate_norm(thrust, sim.agents.max_thrust)
-        torque = ctrl.attitude_torques(seen, thrust, holding=True, all_touched=all_touched)
+        thrust, ok = hold_command(seen, a_w, fm, R_ref, pos_ref, observer,
+                                  in_contact(present, stepper.pad_force, truth.agent_rotation[:, :, 2]),
+                                  cw_debris, accel_of(stepper.debris_accel), angular_of(stepper.debris_angular_accel),
+                                  None if attitude is None else attitude(seen, tp), riders)
+        thrust, clipped, t_norm = saturate_norm(thrust, max_thrust)
+        torque = attitude_torques(seen, thrust, holding=True, all_touched=all_touched)
         apply(truth, thrust, torque)
-        if sim.thrusters is not None:
-            t_norm = sim.thrusters.equivalent_thrust  # propellant flow as main-engine thrust
-            clipped = clipped | sim.thrusters.clipped  # a thruster at its own limit
+        if thrusters is not None:
+            t_norm = thrusters.equivalent_thrust  # propellant flow as main-engine thrust
+            clipped = clipped | thrusters.clipped  # a thruster at its own limit
         sim.last_thrust = thrust
-        stats.times.append(tp)
-        stats.impulse_series.append(imp.copy())
+        times(tp)
+        impulses(imp.copy())
         pads.append(truth.pad_body)
-        stats.positions.append(truth.debris_position)
+        positions(truth.debris_position)
         rots.append(truth.debris_rotation)
         rates.append(truth.debris_rate)
         t_norms.append(t_norm)
