@@ -22,8 +22,9 @@ class Actuators:
         self.model = model
         self.n, self.dt = int(n), float(dt)
         self.wheels = Wheels(n, model)
-        self.propellant_used = np.zeros(n)  # kg per agent
-        self.thruster_peak = np.zeros(n)  # largest thruster use / its limit
+        self.books = np.zeros((2, self.n))  # per agent: the thruster peak, the propellant used (the views below)
+        self.thruster_peak = self.books[0]  # largest thruster use / its limit
+        self.propellant_used = self.books[1]  # kg per agent
         self.clipped_ticks = np.zeros(n, int)
         self.ticks = 0
         self.last_flow = np.zeros(n)
@@ -64,6 +65,19 @@ class Actuators:
         body[:, 1] = applied  # the thrusters' torque and the wheels'
         world = body @ R_a.transpose(0, 2, 1)  # rows R_a v
         return world[:, 0], world[:, 1], self._no_clip
+
+    def tick_params(self) -> list[float]:
+        """The constants of the usual tick's float passes, as ``actuator_kernels.servicer_tick``
+        reads them: the wheels' low-pass per tick, unload time, torque and momentum limits, the max
+        thrust, dt, the pairs' limit, flow per newton (main, rcs), rcs thrust."""
+        wh, m = self.wheels, self.model
+        return [self._wheel_k, wh.UNLOAD_TIME, wh.tmax, wh.hmax, m.max_thrust, self.dt, self._rcs_limit, self._k_main,
+                self._k_rcs, m.rcs_thrust]
+
+    def general_tick(self, body: np.ndarray, tau_thr: np.ndarray, R_a: np.ndarray):
+        """The tick past the wheels where a thruster is past its limit (its LP): body (n, 2, 3) the
+        body wrenches, tau_thr (n, 3) the thrusters' share of the torque -> as ``__call__``."""
+        return self._general(body, body[:, 1], tau_thr, R_a)
 
     def _compiled_tick(self, body: np.ndarray, R_a: np.ndarray):
         """``__call__``'s usual tick with the compiled passes (the same numbers)."""

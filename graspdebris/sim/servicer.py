@@ -16,8 +16,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from ..agent.actuator_kernels import servicer_tick, trace_order_matches
 from ..agent.actuators import Actuators
 from ..agent.model import G0, AgentModel
+from ..jit import compiled
 from .control_kernels import control_kernels
 
 MASS_UPDATE_S = 1.0  # s between two writes of the agents' masses into the model
@@ -48,11 +50,47 @@ class Thrusters:
         self._next_mass_t = MASS_UPDATE_S
         self._flow_to_thrust = model.isp * G0
         self._kernels = control_kernels()  # (sim/control_kernels.py) None: the Python path
+        # the usual tick in one call (agent/actuator_kernels.py servicer_tick; None: the passes above):
+        # its inputs and outputs packed once, the world wrenches applied returned as views of _buf[1]
+        act, self.Q = self.act, np.ascontiguousarray(self.Q)
+        tick = compiled(servicer_tick) if n > 1 and act.wheels.on and self._kernels is not None else None
+        self._tick_k = tick if tick is not None and trace_order_matches() else None
+        self._att = np.empty((2, n))  # the attitude cosines' minimum, when the limit was first passed
+        self._att[0], self._att[1] = self._cos_min, self.attitude_over_at
+        self._cos_min, self.attitude_over_at = self._att[0], self._att[1]
+        self._shape, self._no_clip = (n, 3), np.zeros(n, bool)
+        self._no_clip.setflags(write=False)
+        self._tick_args = (self.Q, act.wheels.state, act.books, self._att, np.ascontiguousarray(model.pairs_inv))
+        self._buf = np.zeros((2, n, 2, 3))  # the body wrenches, the world wrenches applied
+        self._applied = (self._buf[1][:, 0], self._buf[1][:, 1])
+        self._par = np.array(act.tick_params() + [self._cos_limit, self._reserve_used, self._flow_to_thrust], float)
 
     def __call__(self, thrust, torque, kin, time_s: float):
-        """-> (thrust (n, 3), torque (n, 3)) world as the thrusters and wheels give them."""
+        """-> (thrust (n, 3), torque (n, 3)) world as the thrusters and wheels give them (the
+        compiled tick: views of a buffer rewritten every tick)."""
+        k = self._tick_k
+        if k is not None:
+            R_a, R_d = kin.agent_rotation, kin.debris_rotation
+            if R_a.flags.c_contiguous and R_d.flags.c_contiguous and type(thrust) is np.ndarray \
+                    and type(torque) is np.ndarray and thrust.shape == self._shape == torque.shape:
+                Q, state, books, att, pairs_inv = self._tick_args
+                code, out = k(thrust, torque, R_a, R_d, Q, state, books, att, pairs_inv, self._buf, self._par, time_s)
+                if code:
+                    act = self.act
+                    act.ticks += 1
+                    act.last_flow, self.equivalent_thrust, self.clipped = out[0], out[1], self._no_clip
+                    if code == 2:
+                        self._mark_reserve(time_s)
+                    return self._applied
+                # a thruster past its limit: the wheels' tick is done, the general path from there
+                f, tq, self.clipped = self.act.general_tick(self._buf[0], self._buf[1][:, 1].copy(), R_a)
+                return self._books(f, tq, kin, time_s)
+        f, tq, self.clipped = self.act(thrust, torque, kin.agent_rotation)
+        return self._books(f, tq, kin, time_s)
+
+    def _books(self, f, tq, kin, time_s: float):
+        """The attitude and reserve book-keeping of a tick the actuators gave (f, tq) -> (f, tq)."""
         act = self.act
-        f, tq, self.clipped = act(thrust, torque, kin.agent_rotation)
         # attitude error: cos of the angle between R_d Q_i and R_a, (trace - 1) / 2
         traces = np.einsum("nij,nij->n", kin.debris_rotation @ self.Q, kin.agent_rotation)
         if self._kernels is not None:  # the same book-keeping compiled
