@@ -336,6 +336,12 @@ class FormationController:
         """(n, 3) world torques: track R_d Q_i, plus (touched agents) a feedforward cancelling the
         torque of the pad's contact reaction about the agent's centre; thrust (n, 3) after saturation
         (both in one pass: :func:`_torques_with_reaction`)."""
+        if "_attitude" not in self.__dict__:  # once: the tick in one compiled call (sim/attitude_kernels.py)
+            from .attitude_kernels import AttitudeTorques
+            self._attitude = AttitudeTorques.of(self)
+        out = None if self._attitude is None else self._attitude(self, kin, thrust, holding, all_touched)
+        if out is not None:  # (None: not compiled, or declined: the paths below)
+            return out
         ag = self.agents
         touched = self.grasp.touched
         if not holding and not np.any(touched):
