@@ -1,7 +1,10 @@
 """Compiled float passes of the actuators' usual tick (graspdebris/jit.py): the wheels' split and
 the thruster pair solve's flow and peaks, bit for bit :class:`~graspdebris.agent.actuators.Actuators`'
 ``_wheels`` and ``_pairs`` (the same operations in the same order; the pair solve's matrix
-product stays in numpy between the two kernels)."""
+product stays in numpy between the two kernels); and ``servicer_tick``, the servicer's whole usual
+tick in one call (sim/servicer.py ``Thrusters``: the actuators with their matrix products, on
+contiguous operands numpy's BLAS calls, and the attitude and reserve books, the attitude traces
+added in ``np.einsum``'s order, which ``trace_order_matches`` checks on the machine)."""
 
 from __future__ import annotations
 
@@ -102,8 +105,8 @@ def trace_order_matches(rng_seed: int = 20261225) -> bool:
     return True
 
 
-@kernel(error_model="numpy")
-def servicer_tick(force_w, torque_w, R_a, R_d, Q, state, acts, att, pairs_inv, buf, par,
+@kernel  # (error_model "python", as wheels_pass and pairs_pass: a division by zero raises)
+def servicer_tick(force_w, torque_w, R_a, R_d, Q, state, acts, att, pairs_inv_T, buf, par,
                   time_s):  # pragma: no cover (compiled)
     """One usual tick of the servicer's actuators and their books in one call: ``Actuators.__call__``
     (the body wrenches, ``wheels_pass``, the pair solve's product, ``pairs_pass``, the propellant,
@@ -112,8 +115,8 @@ def servicer_tick(force_w, torque_w, R_a, R_d, Q, state, acts, att, pairs_inv, b
 
     force_w, torque_w (n, 3) world; R_a (n, 3, 3), R_d (3, 3), Q (n, 3, 3) contiguous; state (n, 7)
     the wheels'; acts (2, n): thruster peak, propellant used; att (2, n): the attitude cosines'
-    minimum, when the limit was first passed; pairs_inv (6, 6) (its transpose is the product's
-    operand); buf (2, n, 2, 3): the body wrenches, the world wrenches applied (out); par: the wheel
+    minimum, when the limit was first passed; pairs_inv_T (6, 6) the product's operand (the
+    inverse's transpose, as numpy gets it: C or F contiguous); buf (2, n, 2, 3): the body wrenches, the world wrenches applied (out); par: the wheel
     low-pass k, unload time, wheel torque and momentum limits, max thrust, dt, the pairs' limit,
     flow per newton main and rcs, rcs thrust, the attitude cosine limit, the propellant at the
     reserve, flow to thrust; all written in place. -> (code, out (2, n): the flow kg/s, the
@@ -165,7 +168,7 @@ def servicer_tick(force_w, torque_w, R_a, R_d, Q, state, acts, att, pairs_inv, b
         rem[i, 2] = fz - mn
         main[i] = mn
     out = np.empty((2, n))
-    pf = np.dot(rem, pairs_inv.T)  # (n, 6) signed pair forces
+    pf = np.dot(rem, pairs_inv_T)  # (n, 6) signed pair forces
     for i in range(n):  # pairs_pass' test: nothing written past a limit
         pk = abs(pf[i, 0])
         for j in range(1, 6):

@@ -153,7 +153,8 @@ class FormationSim:
         if thrusters is not None:
             time_s = stepper.time
             thrust, torques = thrusters(thrust, torques, kin, time_s)
-            thrusters.update_masses(stepper, time_s)
+            if not time_s < thrusters.mass_due_s:  # (update_masses' own test, without its call every tick)
+                thrusters.update_masses(stepper, time_s)
         stepper.apply(kin, thrust, torques)
         if self.truth.adds_debris_torque:
             stepper.add_debris_torque(self.truth.debris_torque(kin.debris_rotation, stepper.contact_force_now()))

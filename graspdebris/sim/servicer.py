@@ -47,20 +47,22 @@ class Thrusters:
         self._mass0 = scene.model.body_mass[self._bodies].copy()
         self._inertia0 = scene.model.body_inertia[self._bodies].copy()
         self._scratch = None
-        self._next_mass_t = MASS_UPDATE_S
+        self.mass_due_s = MASS_UPDATE_S  # s: the sim clock of the next write of the masses
         self._flow_to_thrust = model.isp * G0
         self._kernels = control_kernels()  # (sim/control_kernels.py) None: the Python path
         # the usual tick in one call (agent/actuator_kernels.py servicer_tick; None: the passes above):
         # its inputs and outputs packed once, the world wrenches applied returned as views of _buf[1]
         act, self.Q = self.act, np.ascontiguousarray(self.Q)
-        tick = compiled(servicer_tick) if n > 1 and act.wheels.on and self._kernels is not None else None
+        pinv_T = model.pairs_inv.T  # (the pair solve's operand, as numpy gets it)
+        contiguous = pinv_T.flags.c_contiguous or pinv_T.flags.f_contiguous
+        tick = compiled(servicer_tick) if n > 1 and act.wheels.on and contiguous and self._kernels is not None else None
         self._tick_k = tick if tick is not None and trace_order_matches() else None
         self._att = np.empty((2, n))  # the attitude cosines' minimum, when the limit was first passed
         self._att[0], self._att[1] = self._cos_min, self.attitude_over_at
         self._cos_min, self.attitude_over_at = self._att[0], self._att[1]
         self._shape, self._no_clip = (n, 3), np.zeros(n, bool)
         self._no_clip.setflags(write=False)
-        self._tick_args = (self.Q, act.wheels.state, act.books, self._att, np.ascontiguousarray(model.pairs_inv))
+        self._tick_args = (self.Q, act.wheels.state, act.books, self._att, pinv_T)
         self._buf = np.zeros((2, n, 2, 3))  # the body wrenches, the world wrenches applied
         self._applied = (self._buf[1][:, 0], self._buf[1][:, 1])
         self._par = np.array(act.tick_params() + [self._cos_limit, self._reserve_used, self._flow_to_thrust], float)
@@ -73,8 +75,8 @@ class Thrusters:
             R_a, R_d = kin.agent_rotation, kin.debris_rotation
             if R_a.flags.c_contiguous and R_d.flags.c_contiguous and type(thrust) is np.ndarray \
                     and type(torque) is np.ndarray and thrust.shape == self._shape == torque.shape:
-                Q, state, books, att, pairs_inv = self._tick_args
-                code, out = k(thrust, torque, R_a, R_d, Q, state, books, att, pairs_inv, self._buf, self._par, time_s)
+                Q, state, books, att, pinv_T = self._tick_args
+                code, out = k(thrust, torque, R_a, R_d, Q, state, books, att, pinv_T, self._buf, self._par, time_s)
                 if code:
                     act = self.act
                     act.ticks += 1
@@ -132,9 +134,9 @@ class Thrusters:
 
     def update_masses(self, stepper, time_s: float, force: bool = False) -> None:
         """Write the agents' masses (and inertias, scaled alike) into the model at a low rate."""
-        if not force and time_s < self._next_mass_t:
+        if not force and time_s < self.mass_due_s:
             return
-        self._next_mass_t = time_s + MASS_UPDATE_S
+        self.mass_due_s = time_s + MASS_UPDATE_S
         m = self._scene.model
         scale = self.act.mass / self.agent.mass
         m.body_mass[self._bodies] = self._mass0 * scale
