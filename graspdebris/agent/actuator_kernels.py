@@ -12,7 +12,7 @@ import functools
 
 import numpy as np
 
-from ..jit import kernel
+from ..jit import compiled, enabled, kernel
 
 
 @kernel
@@ -105,25 +105,57 @@ def trace_order_matches(rng_seed: int = 20261225) -> bool:
     return True
 
 
+def _fma(a, b, c):  # pragma: no cover (replaced by numba's fused multiply-add: fused_tick)
+    raise RuntimeError("a compiled kernel's fused multiply-add")
+
+
+_FMA_STAND_IN = _fma
+
+
+def fused_tick():
+    """The compiled ``servicer_tick`` with this module's ``_fma`` numba's fused multiply-add
+    (llvm.fma: a * b + c rounded once), or None (no numba, GRASPDEBRIS_NO_JIT)."""
+    if not enabled():
+        return None
+    if _fma is _FMA_STAND_IN:  # (made once)
+        from numba import types
+        from numba.extending import intrinsic
+
+        @intrinsic
+        def fma(typingctx, a, b, c):
+            sig = types.float64(types.float64, types.float64, types.float64)
+            return sig, lambda context, builder, signature, args: builder.fma(*args)
+
+        globals()["_fma"] = fma
+    return compiled(servicer_tick)
+
+
 @kernel  # (error_model "python", as wheels_pass and pairs_pass: a division by zero raises)
-def servicer_tick(force_w, torque_w, R_a, R_d, Q, state, acts, att, pairs_inv_T, buf, par,
-                  time_s):  # pragma: no cover (compiled)
+def servicer_tick(force_w, torque_w, R_a, R_d, state, acts, pack, time_s, fused):  # pragma: no cover (compiled)
     """One usual tick of the servicer's actuators and their books in one call: ``Actuators.__call__``
     (the body wrenches, ``wheels_pass``, the pair solve's product, ``pairs_pass``, the propellant,
     the world wrenches) and ``Thrusters.__call__``'s attitude traces and ``thruster_books``, the
-    same operations in the same order (the products on contiguous operands: numpy's BLAS calls).
+    same operations in the same order. The matrix products (contiguous operands, as numpy gets
+    them): numpy's BLAS calls, or (``fused``) OpenBLAS's small-matrix arithmetic itself, each entry
+    a sequence of fused multiply-adds over k from 0.0 (sim/servicer.py checks it gives the BLAS
+    calls' bits on the machine before using it).
 
-    force_w, torque_w (n, 3) world; R_a (n, 3, 3), R_d (3, 3), Q (n, 3, 3) contiguous; state (n, 7)
-    the wheels'; acts (2, n): thruster peak, propellant used; att (2, n): the attitude cosines'
-    minimum, when the limit was first passed; pairs_inv_T (6, 6) the product's operand (the
-    inverse's transpose, as numpy gets it: C or F contiguous); buf (2, n, 2, 3): the body wrenches, the world wrenches applied (out); par: the wheel
-    low-pass k, unload time, wheel torque and momentum limits, max thrust, dt, the pairs' limit,
-    flow per newton main and rcs, rcs thrust, the attitude cosine limit, the propellant at the
-    reserve, flow to thrust; all written in place. -> (code, out (2, n): the flow kg/s, the
-    equivalent thrust N): code 1 done, 2 done and a tank at its reserve, 0 a thruster past its
-    limit (or NaN): only the wheels' state, buf[0] and the thrusters' torques (in buf[1][:, 1])
-    written, the general path takes it on."""
+    force_w, torque_w (n, 3) world; R_a (n, 3, 3), R_d (3, 3) contiguous; state (n, 7) the wheels';
+    acts (2, n): thruster peak, propellant used; pack: par (13: the wheel low-pass k, unload time,
+    wheel torque and momentum limits, max thrust, dt, the pairs' limit, flow per newton main and
+    rcs, rcs thrust, the attitude cosine limit, the propellant at the reserve, flow to thrust),
+    Q (n, 3, 3) the attitudes, the pair solve's inverse (6, 6; its transpose the product's
+    operand), att (2, n): the attitude cosines' minimum, when the limit was first passed, buf
+    (2, n, 2, 3): the body wrenches, the world wrenches applied (out); all written in place.
+    -> (code, out (2, n): the flow kg/s, the equivalent thrust N): code 1 done, 2 done and a tank
+    at its reserve, 0 a thruster past its limit (or NaN): only the wheels' state, the body wrenches
+    and the thrusters' torques (in buf[1][:, 1]) written, the general path takes it on."""
     n = R_a.shape[0]
+    par = pack[:13]
+    Q = pack[13 : 13 + 9 * n].reshape(n, 3, 3)
+    pinv_T = pack[13 + 9 * n : 49 + 9 * n].reshape(6, 6).T
+    att = pack[49 + 9 * n : 49 + 11 * n].reshape(2, n)
+    buf = pack[49 + 11 * n : 49 + 23 * n].reshape(2, n, 2, 3)
     k, unload, tmax, hmax, mx, dt = par[0], par[1], par[2], par[3], par[4], par[5]
     lim, k_main, k_rcs, rcs = par[6], par[7], par[8], par[9]
     body, world = buf[0], buf[1]
@@ -132,7 +164,15 @@ def servicer_tick(force_w, torque_w, R_a, R_d, Q, state, acts, att, pairs_inv_T,
         for j in range(3):
             inp[0, j] = force_w[i, j]
             inp[1, j] = torque_w[i, j]
-        np.dot(inp, R_a[i], body[i])
+        if fused:
+            for r in range(2):
+                for c in range(3):
+                    acc = 0.0
+                    for q in range(3):
+                        acc = _fma(inp[r, q], R_a[i, q, c], acc)
+                    body[i, r, c] = acc
+        else:
+            np.dot(inp, R_a[i], body[i])
     rem, main, applied = np.empty((n, 6)), np.empty(n), np.empty((n, 3))
     ntmax = -tmax
     for i in range(n):  # wheels_pass
@@ -168,7 +208,16 @@ def servicer_tick(force_w, torque_w, R_a, R_d, Q, state, acts, att, pairs_inv_T,
         rem[i, 2] = fz - mn
         main[i] = mn
     out = np.empty((2, n))
-    pf = np.dot(rem, pairs_inv_T)  # (n, 6) signed pair forces
+    if fused:  # (n, 6) signed pair forces, rem @ pinv^T
+        pf = np.empty((n, 6))
+        for i in range(n):
+            for c in range(6):
+                acc = 0.0
+                for q in range(6):
+                    acc = _fma(rem[i, q], pinv_T[q, c], acc)
+                pf[i, c] = acc
+    else:
+        pf = np.dot(rem, pinv_T)
     for i in range(n):  # pairs_pass' test: nothing written past a limit
         pk = abs(pf[i, 0])
         for j in range(1, 6):
@@ -197,13 +246,29 @@ def servicer_tick(force_w, torque_w, R_a, R_d, Q, state, acts, att, pairs_inv_T,
         used[i] = used[i] + out[0, i] * dt
         for j in range(3):
             body[i, 1, j] = applied[i, j]
-        np.dot(body[i], R_a[i].T, world[i])
+        if fused:
+            for r in range(2):
+                for c in range(3):
+                    acc = 0.0
+                    for q in range(3):
+                        acc = _fma(body[i, r, q], R_a[i, c, q], acc)
+                    world[i, r, c] = acc
+        else:
+            np.dot(body[i], R_a[i].T, world[i])
     # the books: cos of each agent's attitude error from the trace of (R_d Q_i)^T R_a (einsum's order)
     cos_limit, reserve_used, flow_to_thrust = par[10], par[11], par[12]
     cos_min, over_at = att[0], att[1]
     RQ = np.empty((3, 3))
     for i in range(n):
-        np.dot(R_d, Q[i], RQ)
+        if fused:
+            for r in range(3):
+                for c in range(3):
+                    acc = 0.0
+                    for q in range(3):
+                        acc = _fma(R_d[r, q], Q[i, q, c], acc)
+                    RQ[r, c] = acc
+        else:
+            np.dot(R_d, Q[i], RQ)
         l0 = (((0.0 + RQ[2, 0] * R_a[i, 2, 0]) + RQ[1, 1] * R_a[i, 1, 1]) + RQ[0, 2] * R_a[i, 0, 2]) \
             + RQ[0, 0] * R_a[i, 0, 0]
         l0 = l0 + RQ[2, 2] * R_a[i, 2, 2]
@@ -224,3 +289,40 @@ def servicer_tick(force_w, torque_w, R_a, R_d, Q, state, acts, att, pairs_inv_T,
     for i in range(n):
         out[1, i] = out[0, i] * flow_to_thrust
     return (2 if top >= reserve_used else 1), out
+
+
+@functools.cache
+def tick_fused_matches(n: int, draws: int = 400) -> bool:
+    """``servicer_tick`` with ``fused`` gives the BLAS calls' bits for n agents on this machine:
+    every output of both on random ticks (many magnitudes, signed zeros, inf and NaN, thrusters
+    past their limits); False without the compiled kernel."""
+    k = fused_tick()
+    if k is None:
+        return False
+    rng = np.random.default_rng(20261225 + n)
+    for d in range(draws):
+        def rows(*shape):
+            x = rng.standard_normal(shape) * np.exp(rng.uniform(-6.0, 6.0, shape))
+            u = rng.random(shape)
+            x[u < 0.03] = 0.0
+            x[(u >= 0.03) & (u < 0.06)] = -0.0
+            if d % 4 == 0:
+                x[(u >= 0.06) & (u < 0.07)] = np.inf
+                x[(u >= 0.07) & (u < 0.08)] = np.nan
+            return x
+
+        par = np.abs(rng.standard_normal(13)) + 0.1
+        par[6] = 1e30 if d % 3 else 1.0  # the pairs' limit: most ticks within it
+        pack = np.concatenate([par, rows(9 * n), rows(36), np.ones(n), np.full(n, np.nan), rows(12 * n)])
+        args = (rows(n, 3), rows(n, 3), rows(n, 3, 3), rows(3, 3))
+        state, acts = rows(n, 7), np.abs(rows(2, n))
+        outs = []
+        for fused in (True, False):
+            st, ac, pk = state.copy(), acts.copy(), pack.copy()
+            code, out = k(*args, st, ac, pk, 0.5, fused)
+            outs.append((np.array([float(code)]), out if code else out[:0], st, ac, pk))
+        for a, b in zip(*outs):
+            na, nb = np.isnan(a), np.isnan(b)
+            if not (np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64))):
+                return False
+    return True

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..jit import compiled, kernel
+import functools
+
+from ..jit import compiled, enabled, kernel
 
 # kind: how the reaction's ``less`` is formed (sim/controller.py attitude_torques)
 NO_REACTION = 0  # not holding, no pad touched: agent_torques (no + 0.0 on the rows)
@@ -29,12 +31,39 @@ VEE_MATRIX[2, 1], VEE_MATRIX[6, 1] = 0.5, -0.5
 VEE_MATRIX[3, 2], VEE_MATRIX[1, 2] = 0.5, -0.5
 
 
+def _fma(a, b, c):  # pragma: no cover (replaced by numba's fused multiply-add: fused_attitude_pass)
+    raise RuntimeError("a compiled kernel's fused multiply-add")
+
+
+_FMA_STAND_IN = _fma
+
+
+def fused_attitude_pass():
+    """The compiled ``attitude_pass`` with this module's ``_fma`` numba's fused multiply-add
+    (llvm.fma: a * b + c rounded once), or None (no numba, GRASPDEBRIS_NO_JIT)."""
+    if not enabled():
+        return None
+    if _fma is _FMA_STAND_IN:  # (made once)
+        from numba import types
+        from numba.extending import intrinsic
+
+        @intrinsic
+        def fma(typingctx, a, b, c):
+            sig = types.float64(types.float64, types.float64, types.float64)
+            return sig, lambda context, builder, signature, args: builder.fma(*args)
+
+        globals()["_fma"] = fma
+    return compiled(attitude_pass)
+
+
 @kernel(error_model="numpy")
-def attitude_pass(R_d, R_a, w_a, w_d, thrust, sa, ride, touched, const, kind, all_on):  # pragma: no cover (compiled)
+def attitude_pass(R_d, R_a, w_a, w_d, thrust, sa, ride, touched, const, kind, all_on, fused):  # pragma: no cover
     """(n, 3) world torques. R_d (3, 3), R_a (n, 3, 3) contiguous; w_a (n, 3), w_d (3,) rates;
     thrust (n, 3); sa (3,) the stack acceleration; ride: (n, 3) rider accelerations or the given
     less ((1, 3) or (n, 3)), by ``kind``; touched (n,) bool (every row where all_on); const: kp, kd,
-    lever, m_a, Q (n, 3, 3) flattened, the vee matrix (9, 3) flattened."""
+    lever, m_a, Q (n, 3, 3) flattened, the vee matrix (9, 3) flattened. The products: numpy's BLAS
+    calls, or (``fused``) OpenBLAS's small-matrix arithmetic itself, each entry fused multiply-adds
+    over k from 0.0 (``attitude_fused_matches`` checks it gives the BLAS calls' bits on the machine)."""
     n = R_a.shape[0]
     kp, kd, lever, m_a = const[0], const[1], const[2], const[3]
     Q = const[4 : 4 + 9 * n].reshape(n, 3, 3)
@@ -42,9 +71,32 @@ def attitude_pass(R_d, R_a, w_a, w_d, thrust, sa, ride, touched, const, kind, al
     RQ = np.empty((3, 3))
     E = np.empty((n, 9))
     for i in range(n):  # (R_d Q_i) R_a_i^T, row-major flattened
-        np.dot(R_d, Q[i], RQ)
-        np.dot(RQ, R_a[i].T, E[i].reshape(3, 3))
-    e = np.dot(E, vee)  # vee_error
+        if fused:
+            for r in range(3):
+                for c in range(3):
+                    acc = 0.0
+                    for q in range(3):
+                        acc = _fma(R_d[r, q], Q[i, q, c], acc)
+                    RQ[r, c] = acc
+            for r in range(3):
+                for c in range(3):
+                    acc = 0.0
+                    for q in range(3):
+                        acc = _fma(RQ[r, q], R_a[i, c, q], acc)
+                    E[i, 3 * r + c] = acc
+        else:
+            np.dot(R_d, Q[i], RQ)
+            np.dot(RQ, R_a[i].T, E[i].reshape(3, 3))
+    if fused:  # vee_error
+        e = np.empty((n, 3))
+        for i in range(n):
+            for c in range(3):
+                acc = 0.0
+                for q in range(9):
+                    acc = _fma(E[i, q], vee[q, c], acc)
+                e[i, c] = acc
+    else:
+        e = np.dot(E, vee)
     out = np.empty((n, 3))
     wdx, wdy, wdz = w_d[0], w_d[1], w_d[2]
     one = ride.shape[0] == 1
@@ -87,13 +139,14 @@ class AttitudeTorques:
                 agents.mass]
         self.const = np.concatenate([np.array(head, float), Q.ravel(), VEE_MATRIX.ravel()])
         self.row, self.zero = np.zeros((1, 3)), np.zeros(3)
+        self.fused = attitude_fused_matches(len(Q))  # the products as fused multiply-adds (where they are BLAS's here)
 
     @classmethod
     def of(cls, ctrl) -> "AttitudeTorques | None":
         """For a FormationController; None where the pass is not compiled (no numba,
         GRASPDEBRIS_NO_JIT), or for one agent (numpy's (1, 9) @ (9, 3) is a matrix-vector
         product, another BLAS routine)."""
-        k = compiled(attitude_pass)
+        k = fused_attitude_pass()
         if k is None or len(ctrl.agents.attitudes) < 2:
             return None
         return cls(k, ctrl.gains, ctrl.agents)
@@ -114,20 +167,47 @@ class AttitudeTorques:
             ride = ctrl.rider_accel
             if isinstance(ride, float):
                 return self.k(R_d, R_a, kin.agent_rate, kin.debris_rate, thrust, sa, self.row, touched, self.const,
-                              LESS_STACK, all_touched)
+                              LESS_STACK, all_touched, self.fused)
             if type(ride) is np.ndarray and ride.shape == self.shape:
                 return self.k(R_d, R_a, kin.agent_rate, kin.debris_rate, thrust, sa, ride, touched, self.const,
-                              LESS_STACK_RIDE, all_touched)
+                              LESS_STACK_RIDE, all_touched, self.fused)
             less = self.agents.mass * (sa + ride)
         elif holding:
             ride = ctrl.rider_accel
             less = self.agents.mass * (sa if isinstance(ride, float) else sa + ride)
         elif not np.any(touched):
             return self.k(R_d, R_a, kin.agent_rate, kin.debris_rate, thrust, self.zero, self.row, touched, self.const,
-                          NO_REACTION, False)
+                          NO_REACTION, False, self.fused)
         else:
             less = ctrl.approach_ride
         less = np.asarray(less, float)  # (as the controller's compiled path shapes it)
         less = less if less.ndim == 2 else np.full((1, 3), float(less)) if less.ndim == 0 else less.reshape(1, 3)
         return self.k(R_d, R_a, kin.agent_rate, kin.debris_rate, thrust, self.zero, less, touched, self.const,
-                      LESS_GIVEN, holding and all_touched)
+                      LESS_GIVEN, holding and all_touched, self.fused)
+
+
+@functools.cache
+def attitude_fused_matches(n: int, draws: int = 400) -> bool:
+    """``attitude_pass`` with ``fused`` gives the BLAS calls' bits for n agents on this machine (on
+    random rotations, rates and thrusts with signed zeros, inf and NaN); False without numba."""
+    k = fused_attitude_pass()
+    if k is None:
+        return False
+    rng = np.random.default_rng(20261226 + n)
+    for d in range(draws):
+        def rows(*shape):
+            x = rng.standard_normal(shape) * np.exp(rng.uniform(-6.0, 6.0, shape))
+            u = rng.random(shape)
+            x[u < 0.03], x[(u >= 0.03) & (u < 0.06)] = 0.0, -0.0
+            if d % 4 == 0:
+                x[(u >= 0.06) & (u < 0.07)], x[(u >= 0.07) & (u < 0.08)] = np.inf, np.nan
+            return x
+
+        const = np.concatenate([rows(4), rows(9 * n), VEE_MATRIX.ravel()])
+        args = (rows(3, 3), rows(n, 3, 3), rows(n, 3), rows(3), rows(n, 3), rows(3), rows(n, 3), rng.random(n) < 0.5,
+                const, d % 4, d % 5 == 0)
+        a, b = k(*args, True), k(*args, False)
+        na, nb = np.isnan(a), np.isnan(b)
+        if not (np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64))):
+            return False
+    return True

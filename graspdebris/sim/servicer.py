@@ -16,10 +16,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..agent.actuator_kernels import servicer_tick, trace_order_matches
+from ..agent.actuator_kernels import tick_fused_matches, fused_tick, trace_order_matches
 from ..agent.actuators import Actuators
 from ..agent.model import G0, AgentModel
-from ..jit import compiled
 from .control_kernels import control_kernels
 
 MASS_UPDATE_S = 1.0  # s between two writes of the agents' masses into the model
@@ -51,21 +50,23 @@ class Thrusters:
         self._flow_to_thrust = model.isp * G0
         self._kernels = control_kernels()  # (sim/control_kernels.py) None: the Python path
         # the usual tick in one call (agent/actuator_kernels.py servicer_tick; None: the passes above):
-        # its inputs and outputs packed once, the world wrenches applied returned as views of _buf[1]
+        # its constants and the books' and buffers' arrays packed once in one array (the attitude
+        # books and the buffers then views of it), the world wrenches applied returned as views
         act, self.Q = self.act, np.ascontiguousarray(self.Q)
-        pinv_T = model.pairs_inv.T  # (the pair solve's operand, as numpy gets it)
-        contiguous = pinv_T.flags.c_contiguous or pinv_T.flags.f_contiguous
-        tick = compiled(servicer_tick) if n > 1 and act.wheels.on and contiguous and self._kernels is not None else None
+        pinv = model.pairs_inv  # (its transpose the pair solve's operand, as numpy gets it: F contiguous)
+        tick = fused_tick() if n > 1 and act.wheels.on and pinv.flags.c_contiguous and self._kernels is not None else None
         self._tick_k = tick if tick is not None and trace_order_matches() else None
-        self._att = np.empty((2, n))  # the attitude cosines' minimum, when the limit was first passed
-        self._att[0], self._att[1] = self._cos_min, self.attitude_over_at
-        self._cos_min, self.attitude_over_at = self._att[0], self._att[1]
+        self._fused = self._tick_k is not None and tick_fused_matches(n)  # the products as fused multiply-adds
+        par = act.tick_params() + [self._cos_limit, self._reserve_used, self._flow_to_thrust]
+        self._pack = np.concatenate([np.array(par, float), self.Q.ravel(), pinv.ravel(), self._cos_min,
+                                     self.attitude_over_at, np.zeros(12 * n)])
+        att = self._pack[49 + 9 * n : 49 + 11 * n].reshape(2, n)
+        self._cos_min, self.attitude_over_at = att[0], att[1]
+        self._buf = self._pack[49 + 11 * n :].reshape(2, n, 2, 3)  # the body wrenches, the world wrenches applied
+        self._applied = (self._buf[1][:, 0], self._buf[1][:, 1])
         self._shape, self._no_clip = (n, 3), np.zeros(n, bool)
         self._no_clip.setflags(write=False)
-        self._tick_args = (self.Q, act.wheels.state, act.books, self._att, pinv_T)
-        self._buf = np.zeros((2, n, 2, 3))  # the body wrenches, the world wrenches applied
-        self._applied = (self._buf[1][:, 0], self._buf[1][:, 1])
-        self._par = np.array(act.tick_params() + [self._cos_limit, self._reserve_used, self._flow_to_thrust], float)
+        self._tick_args = (act.wheels.state, act.books, self._pack)
 
     def __call__(self, thrust, torque, kin, time_s: float):
         """-> (thrust (n, 3), torque (n, 3)) world as the thrusters and wheels give them (the
@@ -75,8 +76,8 @@ class Thrusters:
             R_a, R_d = kin.agent_rotation, kin.debris_rotation
             if R_a.flags.c_contiguous and R_d.flags.c_contiguous and type(thrust) is np.ndarray \
                     and type(torque) is np.ndarray and thrust.shape == self._shape == torque.shape:
-                Q, state, books, att, pinv_T = self._tick_args
-                code, out = k(thrust, torque, R_a, R_d, Q, state, books, att, pinv_T, self._buf, self._par, time_s)
+                state, books, pack = self._tick_args
+                code, out = k(thrust, torque, R_a, R_d, state, books, pack, time_s, self._fused)
                 if code:
                     act = self.act
                     act.ticks += 1

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from graspdebris.jit import compiled
-from graspdebris.sim.attitude_kernels import attitude_pass
+from graspdebris.sim.attitude_kernels import attitude_fused_matches, attitude_pass
 from graspdebris.sim.control import Gains
 from graspdebris.sim.controller import AgentParams, FormationController, GraspPoints
 
@@ -39,10 +39,19 @@ def _controllers(rng, n):
     return grasp, fast, ref
 
 
+@pytest.mark.parametrize("fused", [True, False])
 @pytest.mark.parametrize("n", [2, 4, 6])
-def test_attitude_torques_are_bit_identical(n):
+def test_attitude_torques_are_bit_identical(n, fused):
+    """Both ways of the kernel's products: fused multiply-adds (where this machine's BLAS sums so:
+    ``attitude_fused_matches``) and the BLAS calls."""
+    if fused and not attitude_fused_matches(n):
+        pytest.skip("this machine's BLAS does not sum as the fused multiply-adds do")
     rng = np.random.default_rng(40 + n)
     grasp, fast, ref = _controllers(rng, n)
+    fast.attitude_torques(SimpleNamespace(debris_rotation=np.eye(3), agent_rotation=np.stack([np.eye(3)] * n),
+                                          agent_rate=np.zeros((n, 3)), debris_rate=np.zeros(3)), np.zeros((n, 3)),
+                          False, False)
+    fast._attitude.fused = fused
     compiled_calls = 0
     for k in range(1500):
         holding = k % 4 != 0
@@ -64,6 +73,8 @@ def test_attitude_torques_are_bit_identical(n):
             c.stack_accel, c.rider_accel, c.approach_ride = sa, ride, approach
         if k == 700:  # new gains: the pass's constants again
             fast.gains = ref.gains = Gains(w_att=4.5, zeta=0.7)
+            fast.attitude_torques(kin, thrust, holding, all_touched)
+            fast._attitude.fused = fused
         got = fast.attitude_torques(kin, thrust, holding, all_touched)
         want = ref.attitude_torques(kin, thrust, holding, all_touched)
         assert_same(got, want, products=True)
@@ -88,3 +99,8 @@ def test_declines_where_numpy_would_sum_otherwise():
                                          agent_rate=np.zeros((1, 3)), debris_rate=np.zeros(3)), np.zeros((1, 3)), True,
                          True)
     assert one._attitude is None
+
+
+def test_fused_products_are_blas_here():
+    """On this machine (the project's) OpenBLAS's small products are the fused multiply-adds."""
+    assert all(attitude_fused_matches(n) for n in (2, 4, 6))

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from graspdebris.agent.actuator_kernels import trace_order_matches
+from graspdebris.agent.actuator_kernels import tick_fused_matches, trace_order_matches
 from graspdebris.agent.model import AgentModel
 from graspdebris.config import load_config
 from graspdebris.sim.servicer import Thrusters
@@ -45,9 +45,15 @@ def _state(t: Thrusters) -> list:
             t.attitude_over_at, t.reserve_at, t.equivalent_thrust, t.clipped]
 
 
+@pytest.mark.parametrize("fused", [True, False])
 @pytest.mark.parametrize("n,propellant", [(2, None), (4, None), (6, None), (4, 0.05)])
-def test_servicer_tick_is_bit_identical(n, propellant):
+def test_servicer_tick_is_bit_identical(n, propellant, fused):
+    """Both ways of the kernel's products: fused multiply-adds (where this machine's BLAS sums so:
+    ``tick_fused_matches``) and the BLAS calls."""
+    if fused and not tick_fused_matches(n):
+        pytest.skip("this machine's BLAS does not sum as the fused multiply-adds do")
     model, fast, ref = _pair(n, propellant)
+    fast._fused = fused
     rng = np.random.default_rng(100 + n)
     general = 0
     for k in range(200):
@@ -92,5 +98,8 @@ def test_equivalent_thrust_is_a_new_array_each_tick():
     assert fast.equivalent_thrust is not first and same_bits(first, kept)
 
 
-def test_einsum_order_is_the_kernels():
+def test_einsum_order_and_fused_products_are_the_kernels_here():
+    """On this machine (the project's): numpy's einsum adds the traces as the kernel does, and
+    OpenBLAS's small products are the fused multiply-adds (else the slower ways are taken)."""
     assert trace_order_matches()
+    assert all(tick_fused_matches(n) for n in (2, 4, 6))
