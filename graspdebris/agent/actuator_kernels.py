@@ -231,7 +231,8 @@ def servicer_tick(force_w, torque_w, R_a, R_d, state, acts, pack, time_s, fused)
             return 0, out
     peak, used = acts[0], acts[1]
     for i in range(n):
-        a0, a1, a2, a3, a4, a5 = abs(pf[i, 0]), abs(pf[i, 1]), abs(pf[i, 2]), abs(pf[i, 3]), abs(pf[i, 4]), abs(pf[i, 5])
+        a0, a1, a2 = abs(pf[i, 0]), abs(pf[i, 1]), abs(pf[i, 2])
+        a3, a4, a5 = abs(pf[i, 3]), abs(pf[i, 4]), abs(pf[i, 5])
         pk = a0
         for v in (a1, a2, a3, a4, a5):
             if v > pk:

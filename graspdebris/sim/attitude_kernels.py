@@ -2,7 +2,9 @@
 :meth:`graspdebris.sim.controller.FormationController.attitude_torques`' products and pass.
 
 ``attitude_pass`` is ``vee_error(R_d @ Q, R_a)`` (sim/control.py: the three matrix products on
-contiguous operands, numpy's BLAS calls: the same bits) followed by the float pass of
+contiguous operands, numpy's BLAS calls: the same bits; or, where ``attitude_fused_matches`` finds
+them the same on the machine, OpenBLAS's small-matrix arithmetic itself, fused multiply-adds over
+k from 0.0, without a BLAS call per agent) followed by the float pass of
 ``_torques_with_reaction`` (control_kernels.torques_with_reaction), or of ``agent_torques``
 where no pad's reaction is fed forward, with the reaction's ``less`` (the thrust that is no pad's
 reaction) formed in the kernel as the method forms it in numpy. :class:`AttitudeConstants` packs

@@ -16,7 +16,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..agent.actuator_kernels import tick_fused_matches, fused_tick, trace_order_matches
+from ..agent.actuator_kernels import fused_tick, tick_fused_matches, trace_order_matches
 from ..agent.actuators import Actuators
 from ..agent.model import G0, AgentModel
 from .control_kernels import control_kernels
@@ -54,7 +54,8 @@ class Thrusters:
         # books and the buffers then views of it), the world wrenches applied returned as views
         act, self.Q = self.act, np.ascontiguousarray(self.Q)
         pinv = model.pairs_inv  # (its transpose the pair solve's operand, as numpy gets it: F contiguous)
-        tick = fused_tick() if n > 1 and act.wheels.on and pinv.flags.c_contiguous and self._kernels is not None else None
+        usual = n > 1 and act.wheels.on and pinv.flags.c_contiguous and self._kernels is not None
+        tick = fused_tick() if usual else None
         self._tick_k = tick if tick is not None and trace_order_matches() else None
         self._fused = self._tick_k is not None and tick_fused_matches(n)  # the products as fused multiply-adds
         par = act.tick_params() + [self._cos_limit, self._reserve_used, self._flow_to_thrust]
