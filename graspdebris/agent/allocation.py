@@ -85,6 +85,7 @@ class FormationAllocator:
         self._k_z, self._k_cones, self._k_fits = compiled(kern.fast_z), compiled(kern.basis_cones), \
             compiled(kern.fits_pairs)
         self._z, self._dsq = np.empty(9), np.empty(6)  # the compiled fast path's z and reuse squares
+        self._pack: tuple | None = None  # (last, auth_at, fused_pack's answer for them)
 
     AUTHORITY_REUSE = 0.25  # the authority is solved again when the push moves this x scale
 
@@ -285,6 +286,36 @@ class FormationAllocator:
             f = self._fast(w, af, f_min, last)
             if f is not None:
                 return f, True
+        return self._solve(w, af, f_min)
+
+    def resolve(self, force, torque, f_min: float, agent_accel) -> tuple[np.ndarray, bool]:
+        """``__call__`` where its fast path is known to fail (a compiled caller tested it:
+        sim/hold_kernels.py) and no part of the wrench is outside the grasp map's reach."""
+        return self._solve(np.concatenate((force, torque)), self.agent.mass * np.asarray(agent_accel, float), f_min)
+
+    def fused_pack(self) -> tuple | None:
+        """What a compiled caller's fast path (sim/hold_kernels.py) needs, made again when the last
+        LP solution or the authority changes: (L: the last solution's f_min, wrench, agent force,
+        forces and basis offsets as one array, K, vz, the fit maps (Sf, Sa, pz, Z, Za), the
+        allocator's constants as one array, the authorities' reuse entries per slot); None where
+        the fast path is not taken (no LP solution yet, a wrench the contacts may not reach)."""
+        last = self._last
+        if last is None or self._outside is not None:
+            return None
+        pk = self._pack
+        if pk is not None and pk[0] is last and pk[1] is self._auth_at:
+            return pk[2]
+        w, f_min, f, af, K, v0, vz = last
+        L = np.concatenate(([f_min], w, af, f.ravel(), v0))
+        maps = self._maps if hasattr(self, "_maps") else self._fit_maps()
+        consts = np.concatenate(([self._auth_reuse_sq, self._reuse_sq, self._basis_tol, self._cone_k, self._main_lim,
+                                  self._rcs_lim, self.agent.mass], self._wsq, maps[2], self.d.ravel(), self.max_normal))
+        out = (L, K, vz, *maps, consts, self._auth_at.get(0), self._auth_at.get(1))
+        self._pack = (last, self._auth_at, out)
+        return out
+
+    def _solve(self, w: np.ndarray, af: np.ndarray, f_min: float) -> tuple[np.ndarray, bool]:
+        """``__call__`` past its fast path: the LP (or its best effort)."""
         wn = w.copy()
         wn[3:] /= self.lever
         near_bad = self._bad is not None and self._bad[1] == f_min and \

@@ -17,6 +17,8 @@ from ..agent.approach import APPROACH_GAP, path_time
 from .control import (Allocator, Gains, agent_torques, cross, debris_torque_cmd, hold_force, smooth_path,
                       vee_error)
 from .control_kernels import control_kernels
+from .hold_kernels import HoldTick
+from .riding import rider_accel
 from .limited import AUTHORITY_USE, PUSH_RESERVE, WrenchLimit, limited_debris_torque, limited_gains
 from .kinematics import Kinematics
 
@@ -101,6 +103,7 @@ class FormationController:
         self._limited: tuple = ((None, None), 0.0, 0.0, 0.0, 0.0, None)
         self._sides: tuple = ()  # the compiled path's: _limited's WrenchLimit sides as arrays, has_reserve
         self._kernels = control_kernels()  # (sim/control_kernels.py) None: the Python path
+        self._fused = HoldTick.make(n, agents.mass, self.debris_mass, self.debris_inertia, gains, self.observer_gain)
         self.track_normals(np.full(n, np.inf))
         self.reset()
 
@@ -182,7 +185,7 @@ class FormationController:
         if self.follow_spin:  # a turning debris: each agent's target (or, touched, its point) accelerates
             r = np.where(gp.touched[:, None], kin.agent_position, tgt_w + kin.agent_position - kin.pad_world) - p_d
             F = F + 2.0 * ag.mass * cross(kin.debris_rate[None], n_w * doff)  # Coriolis of the path along n
-            ride = ag.mass * self._rider_accel(kin, np.zeros(3), r)
+            ride = ag.mass * rider_accel(R_d, kin.debris_rate, self.debris_inertia, self._inertia_inv, np.zeros(3), r)
             self.approach_ride = ride  # acts at the agent's centre: no part of its pad's force
             return np.where(gp.touched[:, None], Fh + push, F) + ride
         return np.where(gp.touched[:, None], Fh + push, F)
@@ -200,12 +203,29 @@ class FormationController:
         accel_world (3,), angular_accel_body (3,) its measured accelerations. tau_b (3,) body
         torque the contacts give instead of the attitude hold on R_ref (a spinning debris:
         sim/tumble_phases.py); riders: each agent also follows its own acceleration on the turning
-        debris (``_rider_accel``).
+        debris (sim/riding.py).
         Burns and coast: agents follow the debris' measured acceleration (relative navigation).
         ``observer`` (disturbance tests): the formation holds the debris still; an observer
         estimates the external force from the debris' acceleration and the allocation opposes it,
         agents expect the commanded acceleration only, so the contacts carry the load.
         """
+        fz, st = self._fused, 1
+        if fz is not None and tau_b is None and not (observer or riders or self._track_normals):  # (one call)
+            st, thrust, f_w, o2 = fz(kin, a_w, f_min, R_ref, pos_ref, present, cw_debris, accel_world, self.residual_accel,
+                                     self.force_accel, self.grasp, self.allocator, self._limited, self._sides)
+            if st == 0:  # (sim/hold_kernels.py: this path's floats, the allocator's fast path taken)
+                self.force_accel, self.last_force, self.stack_accel, self.rider_accel = o2[0], f_w, o2[1], 0.0
+                return thrust, True
+        if st == 2:  # the same wrench, the allocator's fast path failed: its LP
+            f_b, ok = self.allocator.resolve(o2[0], o2[1], f_min, o2[2])
+        else:
+            f_b, ok, tau_b = self._hold_allocate(kin, a_w, f_min, R_ref, pos_ref, observer, cw_debris, accel_world,
+                                                 angular_accel_body, tau_b)
+        return self._hold_rest(kin, f_b, ok, accel_world, cw_debris, observer, present, tau_b, riders)
+
+    def _hold_allocate(self, kin: Kinematics, a_w, f_min, R_ref, pos_ref, observer, cw_debris, accel_world,
+                       angular_accel_body, tau_b) -> tuple:
+        """hold_command's wrench and its allocation -> (forces (n, 3) body, feasible, tau_b)."""
         g, M = self.gains, self.debris_mass
         R_d = kin.debris_rotation
         # the debris acceleration the agents follow: the commanded one (the allocated forces over
@@ -270,6 +290,12 @@ class FormationController:
             dF, tau_b, push = self._limited[5](F_b - Ma_b, tau_b)  # (limit_wrench)
             F_b = push * M * a_b + dF
         f_b, ok = self.allocator(F_b, tau_b, f_min, a_b)
+        return f_b, ok, tau_b
+
+    def _hold_rest(self, kin: Kinematics, f_b, ok, accel_world, cw_debris, observer, present, tau_b, riders) -> tuple:
+        """hold_command after the allocation: the forces' sums, the residual filter, the thrust."""
+        g, M, R_d, alpha, r, kr = self.gains, self.debris_mass, kin.debris_rotation, self.observer_gain, \
+            self.residual_accel, self._kernels
         if self._track_normals:
             np.maximum(self.peak_normal, -(f_b * self.grasp.normal_b).sum(axis=1), out=self.peak_normal)
         f_w = f_b @ R_d.T
@@ -286,9 +312,7 @@ class FormationController:
             a_stack = (fsum + self.external_force) / M if observer else self.force_accel + self.residual_accel
             Fh = hold_force(kin.pad_body, kin.pad_velocity, self.grasp.hold_b, self.grasp.normal_b, R_d,
                             self.agents.mass, g)
-        self.last_force = f_w
-        self.stack_accel = a_stack
-        f_cmd = f_w
+        self.last_force, self.stack_accel, f_cmd = f_w, a_stack, f_w
         if present is not None and not _ALL(present):
             # a pad that bounced off carries no friction: its agent pushes back along the normal
             # only (the allocated tangential force would fly it sideways, off its hold point)
@@ -296,7 +320,8 @@ class FormationController:
             f_n = np.einsum("nd,nd->n", f_w, n_w)[:, None] * n_w
             f_cmd = np.where(present[:, None], f_w, f_n)
         if riders:
-            self.rider_accel = self._rider_accel(kin, tau_b, kin.agent_position - kin.debris_position)
+            self.rider_accel = rider_accel(R_d, kin.debris_rate, self.debris_inertia, self._inertia_inv, tau_b,
+                                           kin.agent_position - kin.debris_position)
             if Fh is None:
                 return self._hold_sum(kin, R_d, tan, f_cmd, a_stack, self.rider_accel), ok
             return f_cmd + self.agents.mass * (a_stack[None] + self.rider_accel) + Fh, ok
@@ -306,30 +331,11 @@ class FormationController:
         return f_cmd + self.agents.mass * a_stack + Fh, ok
 
     def _hold_sum(self, kin: Kinematics, R_d, tan, f_cmd, a_stack, rider) -> np.ndarray:
-        """The compiled path's f_cmd + m_a (a_stack + rider) + hold_force(...) (rider None: none),
-        tan (n, 3) the hold force's tangential error in the body frame."""
+        """The compiled f_cmd + m_a (a_stack + rider) + hold_force(...) (rider None: none), tan (n, 3) its e_t body."""
         kr, m_a, g = self._kernels, self.agents.mass, self.gains
         e_t = tan @ R_d.T
         return kr.hold_sum(np.asarray(f_cmd, float), m_a, a_stack, f_cmd if rider is None else rider, rider is not None,
                            e_t, kin.pad_velocity, m_a * g.kp_hold, m_a * g.kd_hold)
-
-    def _rider_accel(self, kin: Kinematics, tau_b: np.ndarray, r: np.ndarray) -> np.ndarray:
-        """(n, 3) world: the acceleration of points r (n, 3) from the debris centre, world, riding
-        on the turning debris, alpha x r + w x (w x r), alpha from the torque tau_b (body) the
-        contacts give (Euler's equations)."""
-        R_d, w = kin.debris_rotation, kin.debris_rate
-        w_b = w @ R_d
-        Iw = self.debris_inertia @ w_b
-        x, y, z = w_b.tolist()
-        X, Y, Z = Iw.tolist()
-        ax, ay, az = (R_d @ (self._inertia_inv @ (tau_b - np.array([y * Z - z * Y, z * X - x * Z, x * Y - y * X])))).tolist()
-        wx, wy, wz = w.tolist()
-        ww = wx * wx + wy * wy + wz * wz
-        # alpha x r + w (w . r) - r |w|^2 = r @ M^T, M = [alpha]x + w w^T - |w|^2 I (one product for all n)
-        M = np.array([[wx * wx - ww, wx * wy - az, wx * wz + ay],
-                      [wy * wx + az, wy * wy - ww, wy * wz - ax],
-                      [wz * wx - ay, wz * wy + ax, wz * wz - ww]])
-        return r @ M.T
 
     # --- attitude ---------------------------------------------------------------------
     def attitude_torques(self, kin: Kinematics, thrust: np.ndarray, holding: bool, all_touched: bool) -> np.ndarray:

@@ -1,0 +1,267 @@
+"""The servicer's hold tick in one compiled call (graspdebris/jit.py): the float passes and matrix
+products of :meth:`FormationController.hold_command` (the pushes, the authority's reuse test, the
+limited attitude law, the wrench limit, the allocator's fast path: its reuse, basis, cone and
+thruster tests, the forces, the residual filter, the force sums, the hold law and the final sums)
+where the controller's compiled path would take them, with the usual inputs: no observer, no
+riders, no given torque, no peak normal tracking, every pad present.
+
+``hold_tick`` answers 0 (done: the thrust, the forces and the two accelerations written), 1 (some
+test the compiled kernels' path answers in Python fails: an authority to solve again, a pad off;
+nothing written, the caller takes its usual path) or 2 (the allocator's fast path fails: the
+wrench, its torque and the body acceleration written for the LP's re-solve; nothing else).
+The same operations in the same order as sim/control_kernels.py's and agent/allocation_kernels.py's
+kernels and the numpy products between them: each product is numba's ``@`` on the operands numpy
+sees (contiguous, or the transpose of a contiguous matrix, as numpy's; the same OpenBLAS routine,
+tests/unit/test_hold_kernels.py checks it against the Python path on random draws).
+
+:class:`HoldTick` keeps the constants packed in two float arrays (``c``: the controller's gains,
+the authority's reuse data and sides, the allocator's tests; ``L``: the last LP solution) and makes
+them again when the controller's authority or the allocator's last solution changes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..jit import compiled, kernel
+from .limited import AUTHORITY_USE, PUSH_RESERVE
+
+_EPS = np.zeros((3, 3, 3))
+_EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
+_EPS[0, 2, 1] = _EPS[2, 1, 0] = _EPS[1, 0, 2] = -1.0
+VEE9_T = np.ascontiguousarray((0.5 * _EPS.transpose(0, 2, 1)).reshape(3, 9).T)  # sim/control.py's, the same floats
+C_FIXED = 72  # c's entries before the allocator's contact directions and normal limits
+
+
+@kernel(error_model="numpy")
+def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_world, cw_debris, pad_b, vrel_w,
+              hold_b, nrm_b, present, r, force_accel, c, L, vee, inertia, K, vz, Z, Za, Sf, Sa, thrust, f_w, o2):
+    """One hold tick (module docstring); c and L as :meth:`HoldTick._pack` lays them out."""
+    for i in range(present.shape[0]):
+        if not present[i]:
+            return 1
+    n = pad_b.shape[0]
+    a_b = a_w @ R_d
+    M, m_a, reserve = c[0], c[1], c[2]
+    Ma, ma, rs = np.empty(3), np.empty(3), np.empty(3)  # (control_kernels.hold_pushes)
+    rM = reserve * M
+    some = False
+    for k in range(3):
+        Ma[k] = M * a_b[k]
+        ma[k] = m_a * a_b[k]
+        rs[k] = rM * a_b[k]
+        some = some or a_b[k] != 0.0
+    # the authorities at the full push and at the reserve: reused (FormationAllocator.authority)
+    if c[13] == 0.0 or not c[14] == f_min:
+        return 1
+    d0, d1, d2 = Ma[0] - c[15], Ma[1] - c[16], Ma[2] - c[17]
+    d3, d4, d5 = ma[0] - c[18], ma[1] - c[19], ma[2] - c[20]
+    if not d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3 + d4 * d4 + d5 * d5 <= c[12]:
+        return 1
+    if some:
+        if c[21] == 0.0 or not c[22] == f_min:
+            return 1
+        d0, d1, d2 = rs[0] - c[23], rs[1] - c[24], rs[2] - c[25]
+        d3, d4, d5 = ma[0] - c[26], ma[1] - c[27], ma[2] - c[28]
+        if not d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3 + d4 * d4 + d5 * d5 <= c[12]:
+            return 1
+    elif c[29] == 0.0:
+        return 1
+    if has_pos:  # F_w = M a_w - M (kp_pos (p - pos_ref) + kd_pos v), F_b = F_w @ R_d
+        kp, kd = c[6], c[7]
+        Fw = np.empty(3)
+        for k in range(3):
+            Fw[k] = M * a_w[k] - M * (kp * (p_d[k] - pos_ref[k]) + kd * v_d[k])
+        F_b = Fw @ R_d
+    else:
+        F_b = Ma
+    # limited.limited_debris_torque: inertia @ (R_d.T @ (kp e - kd w_d)), e = (R_ref @ R_d.T).ravel() @ vee
+    E = R_ref @ R_d.T
+    e = E.ravel() @ vee
+    x = np.empty(3)
+    for k in range(3):
+        x[k] = c[4] * e[k] - c[5] * w_d[k]
+    tau_b = inertia @ (R_d.T @ x)
+    # control_kernels.wrench_limited (sides at c[48:72], has_reserve c[8], AUTHORITY_USE c[3])
+    use = c[3]
+    v = np.empty(6)
+    for k in range(3):
+        v[k] = F_b[k] - Ma[k]
+        v[3 + k] = tau_b[k]
+    use1 = 0.0
+    for k in range(6):
+        y = v[k]
+        use1 += abs(y) / (c[48 + k] if y >= 0.0 else c[54 + k])
+    push = 1.0
+    if not use1 <= use:
+        t = use / use1
+        if c[8] != 0.0:
+            use2 = 0.0
+            for k in range(6):
+                y = v[k]
+                use2 += abs(y) / (c[60 + k] if y >= 0.0 else c[66 + k])
+            den = use - use2 * t
+            if den > 0.0 and use2 * (1.0 - t) <= den:
+                beta = use2 * (1.0 - t) / den
+                push = 1.0 - beta * (1.0 - reserve)
+            else:
+                scale = use / use2 if use2 > use else 1.0
+                push = reserve
+                for k in range(6):
+                    v[k] = v[k] * scale
+        else:
+            for k in range(6):
+                v[k] = v[k] * t
+    pM = push * M
+    w = np.empty(6)
+    for k in range(3):
+        w[k] = pM * a_b[k] + v[k]
+        w[3 + k] = v[3 + k]
+    # FormationAllocator's fast path (allocation_kernels: fast_z, basis_cones, fits_pairs)
+    ma2 = c[35]
+    af = np.empty(3)
+    for k in range(3):
+        af[k] = ma2 * a_b[k]
+    ok = L[0] == f_min
+    z, dsq, wsq = np.empty(9), np.empty(6), np.empty(6)
+    for j in range(6):
+        dd = w[j] - L[1 + j]
+        z[j] = dd
+        dsq[j] = dd * dd
+        wsq[j] = c[36 + j]
+    for j in range(3):
+        z[6 + j] = af[j] - L[7 + j]
+    ok = ok and dsq @ wsq <= c[30]
+    nv = vz.shape[1]
+    if ok and nv > 0:
+        vv = z @ vz
+        o = 10 + 3 * n
+        tol = c[31]
+        for j in range(nv):
+            y = vv[j] + L[o + j]
+            if not y <= tol:
+                ok = False
+                break
+    f = np.empty((n, 3))
+    if ok:
+        kz = K @ z
+        for i in range(n):
+            for j in range(3):
+                f[i, j] = L[10 + 3 * i + j] + kz[3 * i + j]
+        lo, cone_k = 0.5 * f_min - 1e-9, c[32]
+        for i in range(n):
+            x0, x1, x2 = f[i, 0], f[i, 1], f[i, 2]
+            q = C_FIXED + 3 * i
+            fn = x0 * c[q] + x1 * c[q + 1] + x2 * c[q + 2]
+            if not (fn >= lo and fn <= c[C_FIXED + 3 * n + i] and x0 * x0 + x1 * x1 + x2 * x2 <= cone_k * (fn * fn) + 1e-12):
+                ok = False
+                break
+    if ok:
+        fr = f.reshape(3 * n)
+        zf, za, sf, sa = Z @ fr, Za @ af, Sf @ fr, Sa @ af
+        main_lim, rcs_lim = c[33], c[34]
+        for i in range(n):
+            mm = zf[i] + za[i]
+            if mm < 0.0:
+                mm = 0.0
+            if mm > main_lim:
+                mm = main_lim
+            for j in range(6):
+                s = sf[6 * i + j] + sa[6 * i + j]
+                s -= mm * c[42 + j]
+                if not abs(s) <= rcs_lim:
+                    ok = False
+    if not ok:  # the LP again: its wrench, torque and acceleration
+        for k in range(3):
+            o2[0, k] = w[k]
+            o2[1, k] = w[3 + k]
+            o2[2, k] = a_b[k]
+        return 2
+    # the forces in the world frame; control_kernels.hold_after (no observer), _hold_sum's products, hold_sum
+    fw = f @ R_d.T
+    alpha = c[9]
+    r0, r1, r2 = r[0], r[1], r[2]
+    r[0] = r0 + alpha * (accel_world[0] - cw_debris[0] - force_accel[0] - r0)
+    r[1] = r1 + alpha * (accel_world[1] - cw_debris[1] - force_accel[1] - r1)
+    r[2] = r2 + alpha * (accel_world[2] - cw_debris[2] - force_accel[2] - r2)
+    for k in range(3):
+        s = 0.0
+        for i in range(n):
+            s = s + fw[i, k]
+        o2[0, k] = s / M
+        o2[1, k] = o2[0, k] + r[k]
+    m = pad_b.shape[0]
+    tan = np.empty((m, 3))
+    for i in range(m):
+        e0, e1, e2 = hold_b[i, 0] - pad_b[i, 0], hold_b[i, 1] - pad_b[i, 1], hold_b[i, 2] - pad_b[i, 2]
+        m0, m1, m2 = nrm_b[i, 0], nrm_b[i, 1], nrm_b[i, 2]
+        dn = ((0.0 + e0 * m0) + e1 * m1) + e2 * m2
+        tan[i, 0] = e0 - dn * m0
+        tan[i, 1] = e1 - dn * m1
+        tan[i, 2] = e2 - dn * m2
+    e_t = tan @ R_d.T
+    kph, kdh = c[10], c[11]
+    for i in range(n):
+        for k in range(3):
+            f_w[i, k] = fw[i, k]
+            fh = kph * e_t[i, k] - kdh * vrel_w[i, k]
+            thrust[i, k] = (fw[i, k] + m_a * o2[1, k]) + fh
+    return 0
+
+
+class HoldTick:
+    """The controller's compiled hold tick: ``hold_tick`` with its packed constants (None from
+    :meth:`make` where numba is not in use). Called with the tick's inputs and the controller's
+    state; -> (status, thrust (n, 3), forces (n, 3) world, o2 (3, 3)) as ``hold_tick`` answers."""
+
+    def __init__(self, k, n: int, mass: float, debris_mass: float, inertia: np.ndarray, gains, alpha: float):
+        self._k, self.n = k, n
+        self._head = [float(debris_mass), float(mass), PUSH_RESERVE, AUTHORITY_USE]
+        self._tail = [alpha, mass * gains.kp_hold, mass * gains.kd_hold]
+        self._inertia = inertia
+        self._key: tuple = (None, None)
+        self._c = None
+        self._all = np.ones(n, bool)
+
+    @classmethod
+    def make(cls, n: int, mass: float, debris_mass: float, inertia: np.ndarray, gains, alpha: float) -> "HoldTick | None":
+        k = compiled(hold_tick)
+        return None if k is None else cls(k, n, mass, debris_mass, inertia, gains, alpha)
+
+    def _pack(self, pk: tuple, limited: tuple, sides: tuple) -> np.ndarray:
+        """c: the controller's (debris mass, agent mass, PUSH_RESERVE, AUTHORITY_USE, the limited
+        gains kp, kd attitude, kp, kd position, has_reserve, alpha, m kp_hold, m kd_hold), the
+        authority's reuse (its squared distance, then per slot: in use, f_min, forces), whether no
+        reserve is in use, the allocator's (reuse and basis tolerances, cone, thruster limits,
+        agent mass, wrench weights, pz), the wrench limit's sides (4 x 6), the contact directions
+        (3n) and normal limits (n)."""
+        (auth, res), kp_a, kd_a, kp_p, kd_p = limited[:5]
+        ac = pk[8]
+        assert len(ac) == 19 + 4 * self.n and len(pk[5]) == 6  # (allocator.fused_pack's layout; six pairs an agent)
+        slots = []
+        for at, obj in ((pk[9], auth), (pk[10], res)):
+            if at is None or at[3] is not obj:
+                slots += [0.0] * 8
+            else:
+                slots += [1.0, float(at[2]), *at[4]]
+        return np.concatenate((self._head, [kp_a, kd_a, kp_p, kd_p, 1.0 if sides[1] else 0.0], self._tail, ac[:1], slots,
+                               [1.0 if res is None else 0.0], ac[1:19], sides[0].ravel(), ac[19:]))
+
+    def __call__(self, kin, a_w, f_min, R_ref, pos_ref, present, cw_debris, accel_world, r, force_accel, grasp,
+                 allocator, limited, sides) -> tuple:
+        fp = getattr(allocator, "fused_pack", None)  # (FormationAllocator's; None: another allocator)
+        pk = None if fp is None else fp()
+        if pk is None or limited[5] is None:
+            return 1, None, None, None
+        if pk is not self._key[0] or limited is not self._key[1]:
+            self._c = self._pack(pk, limited, sides)
+            self._key = (pk, limited)
+        n = self.n
+        thrust, f_w, o2 = np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3))
+        p_d = kin.debris_position
+        st = self._k(kin.debris_rotation, kin.debris_rate, p_d, kin.debris_velocity, a_w, R_ref,
+                     p_d if pos_ref is None else np.asarray(pos_ref, float), pos_ref is not None, f_min, accel_world,
+                     cw_debris, kin.pad_body, kin.pad_velocity, grasp.hold_b, grasp.normal_b,
+                     self._all if present is None else present, r, force_accel, self._c, pk[0], VEE9_T, self._inertia,
+                     pk[1], pk[2], pk[6], pk[7], pk[3], pk[4], thrust, f_w, o2)
+        return st, thrust, f_w, o2

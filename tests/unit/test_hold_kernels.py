@@ -1,0 +1,95 @@
+"""The compiled hold tick (graspdebris/sim/hold_kernels.py) against the controller's other paths
+(its separate kernels, and pure Python) on a real allocator, and against its own Python function
+on random inputs with NaN and inf, bit for bit."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from graspdebris.agent.allocation import FormationAllocator
+from graspdebris.agent.capability import stack_burn
+from graspdebris.agent.model import AgentModel
+from graspdebris.jit import compiled
+from graspdebris.sim import control, hold_kernels
+from graspdebris.sim.control import Gains
+from graspdebris.sim.controller import AgentParams, FormationController, GraspPoints
+
+from kernel_support import assert_same
+from rotation_support import random_rotations
+
+pytestmark = [pytest.mark.skipif(compiled(hold_kernels.hold_tick) is None, reason="numba missing or GRASPDEBRIS_NO_JIT"),
+              pytest.mark.filterwarnings("ignore::RuntimeWarning")]  # (NaN and inf inputs)
+
+AGENT = AgentModel(wheel_torque=0.1, wheel_momentum=1.0)
+P = np.array([[0.2, -1.0, 0.1], [1.0, 0.1, 0.0], [-1.0, -0.1, 0.2], [0.1, 0.0, 1.0]])
+N = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+M = 2000.0
+E = np.array([0.0, 1.0, 0.0])
+
+
+def test_vee_map_is_controls():
+    assert np.array_equal(hold_kernels.VEE9_T.view(np.int64), control._VEE9_T.view(np.int64))
+    assert hold_kernels.VEE9_T.flags.c_contiguous
+
+
+def _controllers(rng, k: int):
+    """k controllers on the same grasp, each with its own (identical) allocator after one LP."""
+    sb = stack_burn(P, N, 0.5, 8, M, AGENT, 0.7, 0.5, burn_fraction=0.8)
+    out = []
+    for _ in range(k):
+        grasp = GraspPoints.planned(P, N)
+        grasp.hold_b, grasp.touched = P.copy(), np.ones(4, bool)
+        agents = AgentParams(AGENT.mass, 3.0, 5.0, 0.1, 0.4, random_rotations(np.random.default_rng(1), 4))
+        c = FormationController(grasp, agents, Gains(), M, np.diag([400.0, 500.0, 600.0]), 0.02)
+        c.allocator = FormationAllocator(P, N, 0.5, 8, 0.7, AGENT, M * sb.acceleration)
+        out.append(c)
+    return out, sb.acceleration
+
+
+@pytest.mark.parametrize("case", range(3))
+def test_hold_command_fused_bit_for_bit(case):
+    """hold_command with the fused tick against the separate kernels and the pure Python path,
+    ticks that carry state (the residual filter, the allocator's last LP, the authority),
+    the fused tick's three answers all taken."""
+    rng = np.random.default_rng(30 + case)
+    ctl, acc = _controllers(rng, 3)
+    ctl[1]._fused = None
+    ctl[2]._fused = ctl[2]._kernels = None
+    for al in (ctl[2].allocator,):
+        al._k_z = al._k_cones = al._k_fits = None
+    seen = []
+    fz = ctl[0]._fused
+
+    def spy(*a):
+        got = fz(*a)
+        seen.append(got[0])
+        return got
+
+    ctl[0]._fused = spy
+    R0 = random_rotations(rng, 1)[0]
+    pos_ref = rng.standard_normal(3) * 0.01 if case == 2 else None
+    for tick in range(160):
+        R_d = R0 @ (np.eye(3) + control.skew(rng.standard_normal(3) * 1e-5))
+        scale = 10.0 ** rng.uniform(-4, -1.5) if tick % 20 else 0.3
+        a_w = (0.5 + (0.2 if tick % 40 == 39 else 0.0)) * acc * (E @ R_d.T) + scale * acc * rng.standard_normal(3)
+        if case == 1 and tick % 25 == 7:
+            a_w = np.zeros(3)
+        f_min = 0.5 if tick % 50 != 49 else 0.6
+        kin = SimpleNamespace(debris_rotation=R_d, debris_position=rng.standard_normal(3) * 0.01,
+                              debris_velocity=rng.standard_normal(3) * 0.001, debris_rate=rng.standard_normal(3) * 1e-5,
+                              pad_body=P + rng.standard_normal((4, 3)) * 1e-3, pad_velocity=rng.standard_normal((4, 3)) * 1e-3)
+        present = None if tick % 7 == 3 else np.ones(4, bool) if tick % 11 else np.array([True, False, True, True])
+        acc_w, cw = rng.standard_normal(3) * 1e-4, rng.standard_normal(3) * 1e-5
+        out = []
+        for c in ctl:
+            out.append(c.hold_command(kin, a_w, f_min, R0, pos_ref, False, present, cw, acc_w, np.zeros(3)))
+        for o in out[1:]:
+            assert_same(out[0][0], o[0], products=True)
+            assert out[0][1] == o[1]
+        for k in FormationController._STATE:
+            for c in ctl[1:]:
+                assert_same(np.asarray(getattr(ctl[0], k), float), np.asarray(getattr(c, k), float), products=True)
+    assert {0, 1, 2} <= set(seen), (case, seen)
