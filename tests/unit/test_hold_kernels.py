@@ -92,4 +92,57 @@ def test_hold_command_fused_bit_for_bit(case):
         for k in FormationController._STATE:
             for c in ctl[1:]:
                 assert_same(np.asarray(getattr(ctl[0], k), float), np.asarray(getattr(c, k), float), products=True)
-    assert {0, 1, 2} <= set(seen), (case, seen)
+    assert {0, 1, 2} <= set(seen) and seen.count(0) > 15, (case, [seen.count(j) for j in range(3)])
+
+
+def _spoil(rng, x, p=0.05):
+    """x (a copy) with random entries NaN, inf, -inf, 0 or scaled by 10^[-8, 8]."""
+    x = np.array(x, float)
+    flat = x.reshape(-1)
+    for j in range(flat.size):
+        u = rng.random()
+        if u < p:
+            flat[j] = rng.choice([np.nan, np.inf, -np.inf, 0.0, -0.0])
+        elif u < 2 * p:
+            flat[j] *= 10.0 ** rng.uniform(-8, 8)
+    return x
+
+
+def test_hold_tick_against_its_python_function():
+    """hold_tick compiled against hold_tick.py_func: each answer (0, 1, 2) and what it writes, on the
+    packed constants of a real controller and random tick inputs around its state, NaN and inf in."""
+    rng = np.random.default_rng(41)
+    (c,), acc = _controllers(rng, 1)
+    R0 = random_rotations(rng, 1)[0]
+    kin = SimpleNamespace(debris_rotation=R0, debris_position=np.zeros(3), debris_velocity=np.zeros(3),
+                          debris_rate=np.zeros(3), pad_body=P.copy(), pad_velocity=np.zeros((4, 3)))
+    for _ in range(2):  # the authority, then the fused tick's packs
+        c.hold_command(kin, 0.5 * acc * (E @ R0.T), 0.5, R0, None, False, None, np.zeros(3), np.zeros(3), np.zeros(3))
+    fz = c._fused
+    pk, cc = fz._key[0], fz._c
+    k, py = compiled(hold_kernels.hold_tick), hold_kernels.hold_tick.py_func
+    answers = {0: 0, 1: 0, 2: 0}
+    for t in range(1500):
+        bad = 0.0 if t % 3 else 0.05
+        R_d = _spoil(rng, R0 @ (np.eye(3) + control.skew(rng.standard_normal(3) * 1e-5)), bad)
+        a_w = _spoil(rng, 0.5 * acc * (E @ R0.T) + 1e-3 * acc * rng.standard_normal(3), bad)
+        f_min = 0.5 if t % 17 else rng.choice([0.6, np.nan])
+        has_pos = t % 4 == 1
+        ins = [R_d, _spoil(rng, rng.standard_normal(3) * 1e-5, bad), _spoil(rng, rng.standard_normal(3) * 0.01, bad),
+               _spoil(rng, rng.standard_normal(3) * 1e-3, bad), a_w, R0, rng.standard_normal(3) * 0.01, has_pos, f_min,
+               _spoil(rng, rng.standard_normal(3) * 1e-4, bad), _spoil(rng, rng.standard_normal(3) * 1e-5, bad),
+               _spoil(rng, P + rng.standard_normal((4, 3)) * 1e-3, bad), _spoil(rng, rng.standard_normal((4, 3)) * 1e-3, bad),
+               _spoil(rng, P, bad), N.copy(), rng.random(4) < (0.9 if t % 5 == 0 else 2.0)]
+        r, fa = _spoil(rng, rng.standard_normal(3) * 1e-4, bad), _spoil(rng, rng.standard_normal(3) * 1e-4, bad)
+        consts = [_spoil(rng, cc, bad / 10), pk[0], hold_kernels.VEE9_T, fz._inertia, pk[1], pk[2], pk[6], pk[7], pk[3],
+                  pk[4]]
+        outs = []
+        for f in (k, py):
+            r_i, o = r.copy(), [np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((3, 3))]
+            st = f(*ins, r_i, fa, *consts, *o)
+            outs.append((st, r_i, *o))
+        assert outs[0][0] == outs[1][0]
+        answers[int(outs[0][0])] += 1
+        for a, b in zip(outs[0][1:], outs[1][1:]):
+            assert_same(a, b, products=True)
+    assert min(answers.values()) > 50, answers
