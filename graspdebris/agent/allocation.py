@@ -306,6 +306,8 @@ class FormationAllocator:
         if pk is not None and pk[0] is last and pk[1] is self._auth_at:
             return pk[2]
         w, f_min, f, af, K, v0, vz = last
+        if not (K.flags.c_contiguous and (vz.flags.c_contiguous or vz.flags.f_contiguous)) or vz.shape[1] == 1:
+            return None  # (the compiled caller's products take numpy's layouts of these two, a 1-column vz not)
         L = np.concatenate(([f_min], w, af, f.ravel(), v0))
         maps = self._maps if hasattr(self, "_maps") else self._fit_maps()
         consts = np.concatenate(([self._auth_reuse_sq, self._reuse_sq, self._basis_tol, self._cone_k, self._main_lim,

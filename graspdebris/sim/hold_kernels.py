@@ -35,12 +35,28 @@ C_FIXED = 72  # c's entries before the allocator's contact directions and normal
 
 @kernel(error_model="numpy")
 def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_world, cw_debris, pad_b, vrel_w,
-              hold_b, nrm_b, present, r, force_accel, c, L, vee, inertia, K, vz, Z, Za, Sf, Sa, thrust, f_w, o2):
-    """One hold tick (module docstring); c and L as :meth:`HoldTick._pack` lays them out."""
+              hold_b, nrm_b, present, r, force_accel, B, thrust, f_w, o2):
+    """One hold tick (module docstring); B the packed constants as :func:`layout` lays them out."""
     for i in range(present.shape[0]):
         if not present[i]:
             return 1
     n = pad_b.shape[0]
+    nb = int(B[0])  # basis rows (layout's offsets, each segment from a multiple of 8 entries)
+    oc = 8
+    ov = oc + (72 + 4 * n + 7) // 8 * 8
+    oi = ov + 32
+    oZ = oi + 16
+    oZa = oZ + (3 * n * n + 7) // 8 * 8
+    oSf = oZa + (3 * n + 7) // 8 * 8
+    oSa = oSf + (18 * n * n + 7) // 8 * 8
+    oK = oSa + (18 * n + 7) // 8 * 8
+    oL = oK + (27 * n + 7) // 8 * 8
+    ovz = oL + (10 + 3 * n + nb + 7) // 8 * 8
+    c, L = B[oc:oc + 72 + 4 * n], B[oL:oL + 10 + 3 * n + nb]
+    vee, inertia = B[ov:ov + 27].reshape(9, 3), B[oi:oi + 9].reshape(3, 3)
+    Z, Za = B[oZ:oZ + 3 * n * n].reshape(n, 3 * n), B[oZa:oZa + 3 * n].reshape(n, 3)
+    Sf, Sa = B[oSf:oSf + 18 * n * n].reshape(6 * n, 3 * n), B[oSa:oSa + 18 * n].reshape(6 * n, 3)
+    K = B[oK:oK + 27 * n].reshape(3 * n, 9)
     a_b = a_w @ R_d
     M, m_a, reserve = c[0], c[1], c[2]
     Ma, ma, rs = np.empty(3), np.empty(3), np.empty(3)  # (control_kernels.hold_pushes)
@@ -132,9 +148,12 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
     for j in range(3):
         z[6 + j] = af[j] - L[7 + j]
     ok = ok and dsq @ wsq <= c[30]
-    nv = vz.shape[1]
-    if ok and nv > 0:
-        vv = z @ vz
+    nv = nb
+    if ok and nv > 0:  # z @ vz, vz (9, k) as numpy has it: its transpose's rows stored (B[1]: F order), or its rows
+        if B[1] != 0.0:
+            vv = z @ B[ovz:ovz + 9 * nb].reshape(nb, 9).T
+        else:
+            vv = z @ B[ovz:ovz + 9 * nb].reshape(9, nb)
         o = 10 + 3 * n
         tol = c[31]
         for j in range(nv):
@@ -209,6 +228,24 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
     return 0
 
 
+def layout(n: int, k: int) -> tuple[int, ...]:
+    """B's offsets for n agents and k basis rows: (c, vee, inertia, Z, Za, Sf, Sa, K, L, vz, size); B[0] = k,
+    B[1] = 1 where vz's transpose is stored (vz F-contiguous), 0 where vz is."""
+    def pad(x):
+        return (x + 7) // 8 * 8
+    oc = 8
+    ov = oc + pad(72 + 4 * n)
+    oi = ov + 32
+    oZ = oi + 16
+    oZa = oZ + pad(3 * n * n)
+    oSf = oZa + pad(3 * n)
+    oSa = oSf + pad(18 * n * n)
+    oK = oSa + pad(18 * n)
+    oL = oK + pad(27 * n)
+    ovz = oL + pad(10 + 3 * n + k)
+    return oc, ov, oi, oZ, oZa, oSf, oSa, oK, oL, ovz, ovz + 9 * k
+
+
 class HoldTick:
     """The controller's compiled hold tick: ``hold_tick`` with its packed constants (None from
     :meth:`make` where numba is not in use). Called with the tick's inputs and the controller's
@@ -218,15 +255,15 @@ class HoldTick:
         self._k, self.n = k, n
         self._head = [float(debris_mass), float(mass), PUSH_RESERVE, AUTHORITY_USE]
         self._tail = [alpha, mass * gains.kp_hold, mass * gains.kd_hold]
-        self._inertia = inertia
-        self._key: tuple = (None, None)
-        self._c = None
+        self._inertia = np.ascontiguousarray(inertia, float)
+        self._key: tuple = (None, None, None, None)  # (L, limited, authority entries) B was made for
+        self._B = self._maps = self._pk = None  # the packed constants (layout), for the allocator's maps and pack
         self._all = np.ones(n, bool)
 
     @classmethod
     def make(cls, n: int, mass: float, debris_mass: float, inertia: np.ndarray, gains, alpha: float) -> "HoldTick | None":
-        k = compiled(hold_tick)
-        return None if k is None else cls(k, n, mass, debris_mass, inertia, gains, alpha)
+        k = compiled(hold_tick)  # (one agent: numpy's products of its 1-row matrices are not taken in a kernel)
+        return None if k is None or n < 2 else cls(k, n, mass, debris_mass, inertia, gains, alpha)
 
     def _pack(self, pk: tuple, limited: tuple, sides: tuple) -> np.ndarray:
         """c: the controller's (debris mass, agent mass, PUSH_RESERVE, AUTHORITY_USE, the limited
@@ -247,21 +284,48 @@ class HoldTick:
         return np.concatenate((self._head, [kp_a, kd_a, kp_p, kd_p, 1.0 if sides[1] else 0.0], self._tail, ac[:1], slots,
                                [1.0 if res is None else 0.0], ac[1:19], sides[0].ravel(), ac[19:]))
 
+    def _build(self, pk: tuple, limited: tuple, sides: tuple) -> None:
+        """B for the allocator's pack pk and the controller's authority (limited, sides): the
+        constant maps once (again where the basis rows change in number), c, then the last LP's."""
+        n, (L, K, vz) = self.n, pk[:3]
+        k = vz.shape[1]
+        oc, ov, oi, oZ, oZa, oSf, oSa, oK, oL, ovz, size = layout(n, k)
+        B, (L0, lim0, at0, at1) = self._B, self._key
+        fresh = B is None or int(B[0]) != k or pk[3] is not self._maps
+        if fresh:
+            buf = np.zeros(size + 8)  # from a 64-byte boundary
+            start = (-buf.ctypes.data // 8) % 8
+            B = buf[start:start + size]
+            B[0] = k
+            B[ov:ov + 27], B[oi:oi + 9] = VEE9_T.ravel(), self._inertia.ravel()
+            Sf, Sa, _, Z, Za = pk[3:8]
+            B[oZ:oZ + Z.size], B[oZa:oZa + Za.size] = Z.ravel(), Za.ravel()
+            B[oSf:oSf + Sf.size], B[oSa:oSa + Sa.size] = Sf.ravel(), Sa.ravel()
+            self._B, self._maps = B, pk[3]
+        if fresh or limited is not lim0 or pk[9] is not at0 or pk[10] is not at1:
+            c = self._pack(pk, limited, sides)
+            B[oc:oc + len(c)] = c
+        if fresh or L is not L0:
+            B[oK:oK + K.size], B[oL:oL + L.size] = K.ravel(), L
+            f_order = not vz.flags.c_contiguous
+            B[1] = 1.0 if f_order else 0.0
+            B[ovz:ovz + vz.size] = vz.T.ravel() if f_order else vz.ravel()
+        self._key = (L, limited, pk[9], pk[10])
+        self._pk = pk
+
     def __call__(self, kin, a_w, f_min, R_ref, pos_ref, present, cw_debris, accel_world, r, force_accel, grasp,
                  allocator, limited, sides) -> tuple:
         fp = getattr(allocator, "fused_pack", None)  # (FormationAllocator's; None: another allocator)
         pk = None if fp is None else fp()
         if pk is None or limited[5] is None:
             return 1, None, None, None
-        if pk is not self._key[0] or limited is not self._key[1]:
-            self._c = self._pack(pk, limited, sides)
-            self._key = (pk, limited)
+        if pk is not self._pk or limited is not self._key[1]:
+            self._build(pk, limited, sides)
         n = self.n
         thrust, f_w, o2 = np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3))
         p_d = kin.debris_position
         st = self._k(kin.debris_rotation, kin.debris_rate, p_d, kin.debris_velocity, a_w, R_ref,
                      p_d if pos_ref is None else np.asarray(pos_ref, float), pos_ref is not None, f_min, accel_world,
                      cw_debris, kin.pad_body, kin.pad_velocity, grasp.hold_b, grasp.normal_b,
-                     self._all if present is None else present, r, force_accel, self._c, pk[0], VEE9_T, self._inertia,
-                     pk[1], pk[2], pk[6], pk[7], pk[3], pk[4], thrust, f_w, o2)
+                     self._all if present is None else present, r, force_accel, self._B, thrust, f_w, o2)
         return st, thrust, f_w, o2

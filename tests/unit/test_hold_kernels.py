@@ -119,7 +119,8 @@ def test_hold_tick_against_its_python_function():
     for _ in range(2):  # the authority, then the fused tick's packs
         c.hold_command(kin, 0.5 * acc * (E @ R0.T), 0.5, R0, None, False, None, np.zeros(3), np.zeros(3), np.zeros(3))
     fz = c._fused
-    pk, cc = fz._key[0], fz._c
+    B0 = fz._B
+    oc, oL = hold_kernels.layout(4, int(B0[0]))[0], hold_kernels.layout(4, int(B0[0]))[8]
     k, py = compiled(hold_kernels.hold_tick), hold_kernels.hold_tick.py_func
     answers = {0: 0, 1: 0, 2: 0}
     for t in range(1500):
@@ -134,12 +135,12 @@ def test_hold_tick_against_its_python_function():
                _spoil(rng, P + rng.standard_normal((4, 3)) * 1e-3, bad), _spoil(rng, rng.standard_normal((4, 3)) * 1e-3, bad),
                _spoil(rng, P, bad), N.copy(), rng.random(4) < (0.9 if t % 5 == 0 else 2.0)]
         r, fa = _spoil(rng, rng.standard_normal(3) * 1e-4, bad), _spoil(rng, rng.standard_normal(3) * 1e-4, bad)
-        consts = [_spoil(rng, cc, bad / 10), pk[0], hold_kernels.VEE9_T, fz._inertia, pk[1], pk[2], pk[6], pk[7], pk[3],
-                  pk[4]]
+        B = B0.copy()  # (its c and last-LP segments spoilt)
+        B[oc:oc + 88], B[oL:oL + 22] = _spoil(rng, B0[oc:oc + 88], bad / 10), _spoil(rng, B0[oL:oL + 22], bad / 10)
         outs = []
         for f in (k, py):
             r_i, o = r.copy(), [np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((3, 3))]
-            st = f(*ins, r_i, fa, *consts, *o)
+            st = f(*ins, r_i, fa, B, *o)
             outs.append((st, r_i, *o))
         assert outs[0][0] == outs[1][0]
         answers[int(outs[0][0])] += 1
