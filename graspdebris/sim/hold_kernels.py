@@ -263,7 +263,13 @@ class HoldTick:
     @classmethod
     def make(cls, n: int, mass: float, debris_mass: float, inertia: np.ndarray, gains, alpha: float) -> "HoldTick | None":
         k = compiled(hold_tick)  # (one agent: numpy's products of its 1-row matrices are not taken in a kernel)
-        return None if k is None or n < 2 else cls(k, n, mass, debris_mass, inertia, gains, alpha)
+        if k is None or n < 2:
+            return None
+        from numba.core.errors import TypingError
+
+        out = cls(k, n, mass, debris_mass, inertia, gains, alpha)
+        out._typing_error = TypingError
+        return out
 
     def _pack(self, pk: tuple, limited: tuple, sides: tuple) -> np.ndarray:
         """c: the controller's (debris mass, agent mass, PUSH_RESERVE, AUTHORITY_USE, the limited
@@ -321,11 +327,16 @@ class HoldTick:
             return 1, None, None, None
         if pk is not self._pk or limited is not self._key[1]:
             self._build(pk, limited, sides)
-        n = self.n
+        R_d, n = kin.debris_rotation, self.n
         thrust, f_w, o2 = np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3))
         p_d = kin.debris_position
-        st = self._k(kin.debris_rotation, kin.debris_rate, p_d, kin.debris_velocity, a_w, R_ref,
-                     p_d if pos_ref is None else np.asarray(pos_ref, float), pos_ref is not None, f_min, accel_world,
-                     cw_debris, kin.pad_body, kin.pad_velocity, grasp.hold_b, grasp.normal_b,
-                     self._all if present is None else present, r, force_accel, self._B, thrust, f_w, o2)
+        try:
+            if not (R_d.flags.c_contiguous and R_ref.flags.c_contiguous and a_w.flags.c_contiguous):
+                return 1, None, None, None  # (the products' operands as numpy has them: contiguous ones only)
+            st = self._k(R_d, kin.debris_rate, p_d, kin.debris_velocity, a_w, R_ref,
+                         p_d if pos_ref is None else np.asarray(pos_ref, float), pos_ref is not None, f_min, accel_world,
+                         cw_debris, kin.pad_body, kin.pad_velocity, grasp.hold_b, grasp.normal_b,
+                         self._all if present is None else present, r, force_accel, self._B, thrust, f_w, o2)
+        except (AttributeError, self._typing_error):  # a list, integers: the usual path (nothing written)
+            return 1, None, None, None
         return st, thrust, f_w, o2

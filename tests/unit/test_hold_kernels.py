@@ -147,3 +147,21 @@ def test_hold_tick_against_its_python_function():
         for a, b in zip(outs[0][1:], outs[1][1:]):
             assert_same(a, b, products=True)
     assert min(answers.values()) > 50, answers
+
+
+def test_unusual_inputs_take_the_usual_path():
+    """A list for the acceleration, an F-ordered attitude reference: the fused tick answers 1 (the
+    usual path, nothing written), the same thrust and state as without it."""
+    rng = np.random.default_rng(5)
+    ctl, acc = _controllers(rng, 2)
+    ctl[1]._fused = None
+    R0 = random_rotations(rng, 1)[0]
+    kin = SimpleNamespace(debris_rotation=R0, debris_position=np.zeros(3), debris_velocity=np.zeros(3),
+                          debris_rate=np.zeros(3), pad_body=P.copy(), pad_velocity=np.zeros((4, 3)))
+    a_w = 0.5 * acc * (E @ R0.T)
+    for t, (a, R_ref, cw) in enumerate([(a_w, R0, np.zeros(3)), (a_w, R0, np.zeros(3)), (list(a_w), R0, np.zeros(3)),
+                                        (a_w, np.asfortranarray(R0), np.zeros(3)), (a_w, R0, np.zeros(3))]):
+        out = [c.hold_command(kin, a, 0.5, R_ref, None, False, None, cw, np.zeros(3), np.zeros(3)) for c in ctl]
+        assert_same(out[0][0], out[1][0], products=True)
+        for k in FormationController._STATE:
+            assert_same(np.asarray(getattr(ctl[0], k), float), np.asarray(getattr(ctl[1], k), float), products=True)
