@@ -209,7 +209,7 @@ class FormationController:
         estimates the external force from the debris' acceleration and the allocation opposes it,
         agents expect the commanded acceleration only, so the contacts carry the load.
         """
-        fz, st = self._fused, 1
+        fz, st = self._fused if self._kernels is not None else None, 1
         if fz is not None and tau_b is None and not (observer or riders or self._track_normals):  # (one call)
             st, thrust, f_w, o2 = fz(kin, a_w, f_min, R_ref, pos_ref, present, cw_debris, accel_world, self.residual_accel,
                                      self.force_accel, self.grasp, self.allocator, self._limited, self._sides)

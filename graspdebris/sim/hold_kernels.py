@@ -14,9 +14,15 @@ kernels and the numpy products between them: each product is numba's ``@`` on th
 sees (contiguous, or the transpose of a contiguous matrix, as numpy's; the same OpenBLAS routine,
 tests/unit/test_hold_kernels.py checks it against the Python path on random draws).
 
-:class:`HoldTick` keeps the constants packed in two float arrays (``c``: the controller's gains,
-the authority's reuse data and sides, the allocator's tests; ``L``: the last LP solution) and makes
-them again when the controller's authority or the allocator's last solution changes.
+:class:`HoldTick` keeps the constants packed in one float array B (:func:`layout`: ``c``, the
+controller's gains, the authority's reuse data and sides, the allocator's tests; the vee map, the
+debris inertia, the fit maps; K, ``L`` the last LP solution and vz), each segment rewritten when
+the controller's authority or the allocator's last solution changes: one argument for what were
+sixteen (each argument of a compiled call costs some 0.15 us). Slices of B are C-contiguous views,
+numpy's layouts of the operands (vz, F-ordered in numpy, as its transpose's rows); the products'
+bits do not depend on where in memory an operand starts (OpenBLAS's gemv, gemm and dot on this
+machine: none of 2,000 draws at each of 8 offsets per shape differed; the unit tests check it and the
+whole tick).
 """
 
 from __future__ import annotations

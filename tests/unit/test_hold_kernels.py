@@ -165,3 +165,23 @@ def test_unusual_inputs_take_the_usual_path():
         assert_same(out[0][0], out[1][0], products=True)
         for k in FormationController._STATE:
             assert_same(np.asarray(getattr(ctl[0], k), float), np.asarray(getattr(ctl[1], k), float), products=True)
+
+
+def test_products_do_not_depend_on_where_an_operand_starts():
+    """numpy's (and so BLAS's) products on views into a buffer at each of 8 offsets, as B's
+    segments are, against the same products on fresh arrays: the shapes hold_tick takes from B."""
+    rng = np.random.default_rng(9)
+    for sa, sb, vec_first in (((12, 9), (9,), False), ((24, 12), (12,), False), ((24, 3), (3,), False),
+                              ((4, 12), (12,), False), ((3, 3), (3,), False), ((9, 3), (9,), True),
+                              ((145, 9), (9,), True)):
+        for off in range(8):
+            for _ in range(100):
+                A, x = rng.normal(size=sa), rng.normal(size=sb)
+                buf = np.empty(A.size + 16)
+                st = (-buf.ctypes.data // 8) % 8 + off
+                V = buf[st:st + A.size].reshape(sa)
+                V[...] = A
+                if sa == (145, 9):  # vz: F-ordered (9, 145), its transpose's rows stored
+                    A, V = A.T, V.T
+                got, want = (x @ V, x @ A) if vec_first else (V @ x, A @ x)
+                assert np.array_equal(got.view(np.int64), want.view(np.int64)), (sa, off)
