@@ -5,7 +5,7 @@
 contiguous operands, numpy's BLAS calls: the same bits; or, where ``attitude_fused_matches`` finds
 them the same on the machine, OpenBLAS's small-matrix arithmetic itself, fused multiply-adds over
 k from 0.0, without a BLAS call per agent) followed by the float pass of
-``_torques_with_reaction`` (control_kernels.torques_with_reaction), or of ``agent_torques``
+``reaction_torques.agent_torques_with_reaction`` (control_kernels.torques_with_reaction), or of ``agent_torques``
 where no pad's reaction is fed forward, with the reaction's ``less`` (the thrust that is no pad's
 reaction) formed in the kernel as the method forms it in numpy. :class:`AttitudeConstants` packs
 what does not change from tick to tick (the gains, the lever, the agents' attitudes, the vee

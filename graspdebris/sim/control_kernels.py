@@ -3,7 +3,7 @@ the hold command's float passes (:meth:`FormationController.hold_command`: the p
 authority is asked for, the wrench limit with
 its push; the residual filter, the force sums and the hold law's tangential error in one call;
 the final sums), the attitude
-torques' pass over the agents (``_torques_with_reaction``) and the servicer thrusters' attitude
+torques' pass over the agents (sim/reaction_torques.py) and the servicer thrusters' attitude
 and reserve book-keeping (:class:`graspdebris.sim.servicer.Thrusters`).
 
 Each is the Python path's float operations in its order (the unit test,
@@ -134,7 +134,7 @@ def hold_sum(f_cmd, m_a, a_stack, rider, has_rider, e_t, vrel_w, kp, kd):
 
 @kernel(error_model="numpy")
 def torques_with_reaction(e, w_a, w_d, R_a, thrust, less, kp, kd, lever, touched, all_on):
-    """The float pass of controller.py's ``_torques_with_reaction``: e (n, 3) vee errors, less (1, 3)
+    """The float pass of sim/reaction_torques.py: e (n, 3) vee errors, less (1, 3)
     or (n, 3) (a row each, or one for all), touched (n,) bool (every row where all_on)."""
     n = e.shape[0]
     out = np.empty((n, 3))

@@ -9,7 +9,6 @@ name ends in ``_b`` (debris body frame); N, m, s.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import repeat
 
 import numpy as np
 
@@ -18,6 +17,7 @@ from .control import (Allocator, Gains, agent_torques, cross, debris_torque_cmd,
                       vee_error)
 from .control_kernels import control_kernels
 from .hold_kernels import HoldTick
+from .reaction_torques import agent_torques_with_reaction
 from .riding import rider_accel
 from .limited import AUTHORITY_USE, PUSH_RESERVE, WrenchLimit, limited_debris_torque, limited_gains
 from .kinematics import Kinematics
@@ -341,7 +341,7 @@ class FormationController:
     def attitude_torques(self, kin: Kinematics, thrust: np.ndarray, holding: bool, all_touched: bool) -> np.ndarray:
         """(n, 3) world torques: track R_d Q_i, plus (touched agents) a feedforward cancelling the
         torque of the pad's contact reaction about the agent's centre; thrust (n, 3) after saturation
-        (both in one pass: :func:`_torques_with_reaction`)."""
+        (both in one pass: sim/reaction_torques.py)."""
         if "_attitude" not in self.__dict__:  # once: the tick in one compiled call (sim/attitude_kernels.py)
             from .attitude_kernels import AttitudeTorques
             self._attitude = AttitudeTorques.of(self)
@@ -368,39 +368,7 @@ class FormationController:
             return kr.torques_with_reaction(e, kin.agent_rate, kin.debris_rate, kin.agent_rotation, thrust, less,
                                             ag.inertia * self.gains.kp_att, ag.inertia * self.gains.kd_att,
                                             ag.pad_offset + ag.pad_radius, touched, on)
-        return _torques_with_reaction(kin.agent_rotation, kin.agent_rate, kin.debris_rotation, kin.debris_rate,
+        return agent_torques_with_reaction(kin.agent_rotation, kin.agent_rate, kin.debris_rotation, kin.debris_rate,
                                       ag.attitudes, ag.inertia, self.gains, ag.pad_offset + ag.pad_radius, thrust,
                                       less, None if holding and all_touched else touched)
 
-
-def _torques_with_reaction(R_a, w_a, R_d, w_d, Q, inertia_a: float, g: Gains, lever: float, thrust: np.ndarray,
-                           less, touched: np.ndarray | None = None) -> np.ndarray:
-    """(n, 3) world torques: sim/control.py's ``agent_torques`` (tracking R_d Q_i) plus the
-    feedforward that cancels the torque of each pad's contact reaction about its agent's centre,
-    (lever R_a e_z) x (thrust - less), on the rows where ``touched`` (every row when None); less:
-    (3,), (n, 3) or 0.0, the part of the thrust that is no pad's reaction.
-
-    The matrix products as in ``agent_torques``, the rest in one pass over the agents in floats:
-    bit for bit ``agent_torques(...) + np.where(touched[:, None], cross(R_a[:, :, 2] * lever,
-    thrust - less), 0.0)`` (cross's component formula; numpy's elementwise operations are the
-    float ones), without its dozen numpy calls on a few rows."""
-    e = vee_error(R_d @ Q, R_a)
-    kp, kd = inertia_a * g.kp_att, inertia_a * g.kd_att
-    wdx, wdy, wdz = w_d.tolist()
-    less = np.asarray(less, float)
-    if less.ndim == 2:
-        less_rows = less.tolist()
-    else:
-        less_rows = repeat(tuple(less.tolist()) if less.ndim == 1 else (float(less),) * 3)
-    mask = repeat(True) if touched is None else touched.tolist()
-    out = []
-    for (ex, ey, ez), (wx, wy, wz), (r0, r1, r2), (tx, ty, tz), (lx, ly, lz), on in zip(
-            e.tolist(), w_a.tolist(), R_a.tolist(), thrust.tolist(), less_rows, mask):
-        qx, qy, qz = kp * ex - kd * (wx - wdx), kp * ey - kd * (wy - wdy), kp * ez - kd * (wz - wdz)
-        if on:
-            ax, ay, az = r0[2] * lever, r1[2] * lever, r2[2] * lever
-            bx, by, bz = tx - lx, ty - ly, tz - lz
-            out.append((qx + (ay * bz - az * by), qy + (az * bx - ax * bz), qz + (ax * by - ay * bx)))
-        else:
-            out.append((qx + 0.0, qy + 0.0, qz + 0.0))
-    return np.array(out, float).reshape(-1, 3)

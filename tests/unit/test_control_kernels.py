@@ -8,7 +8,7 @@ import pytest
 
 from graspdebris.sim import control_kernels as ck
 from graspdebris.sim.control import Gains, hold_force, vee_error
-from graspdebris.sim.controller import _torques_with_reaction
+from graspdebris.sim.reaction_torques import agent_torques_with_reaction
 from graspdebris.sim.limited import AUTHORITY_USE, PUSH_RESERVE, WrenchLimit
 
 from rotation_support import random_rotations
@@ -111,7 +111,7 @@ def test_torques_with_reaction():
         la = np.asarray(less, float)
         la = la if la.ndim == 2 else np.full((1, 3), float(la)) if la.ndim == 0 else la.reshape(1, 3)
         for mask in (None, touched):
-            ref = _torques_with_reaction(R_a, w_a, R_d, w_d, Q, inertia, g, lever, thrust, less, mask)
+            ref = agent_torques_with_reaction(R_a, w_a, R_d, w_d, Q, inertia, g, lever, thrust, less, mask)
             got = kr.torques_with_reaction(e, w_a, w_d, R_a, thrust, la, inertia * g.kp_att, inertia * g.kd_att, lever,
                                            touched, mask is None)
             assert same(got, ref)
