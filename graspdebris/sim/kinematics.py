@@ -122,6 +122,29 @@ def read_kinematics_compiled(block_kernel, positions: np.ndarray, rotations: np.
     return kin
 
 
+def truth_cuts(N: int) -> tuple:
+    """:func:`read_truth`'s row cuts of ``kinematics_kernels.truth_read``'s buffer for N bodies."""
+    n = N - 1
+    return N, 4 * N, 6 * N, 7 * N, 7 * N + n, 7 * N + 2 * n, 7 * N + 3 * n, 8 * N + 3 * n, (N, 3, 3), (N, 6)
+
+
+def read_truth(read_kernel, rows: tuple, params: np.ndarray, shape: tuple, cuts: tuple) -> Kinematics:
+    """:func:`read_kinematics_compiled` of copies of ``rows`` bit for bit, all in one kernel:
+    ``read_kernel`` is ``compiled(kinematics_kernels.truth_read)``, rows (xpos (N, 3), xmat (N, 9),
+    qvel (N, 6)) MuJoCo's rows of [debris, agents...], ``shape`` (truth_rows(N), 3) and ``cuts``
+    :func:`truth_cuts`. One fresh buffer; the snapshot's arrays are its views (the debris' and
+    agents' rows views of positions, rotations, velocities and rates, as there)."""
+    buf = np.empty(shape)
+    xpos, xmat, qvel = rows
+    read_kernel(xpos, xmat, qvel, params, buf)
+    a, b, c, d, e, f, g, h, shape_r, shape_v = cuts
+    positions, rotations, velocities, rates = buf[:a], buf[a:b].reshape(shape_r), buf[b:c].reshape(shape_v), buf[c:d]
+    kin = Kinematics(rotations[0], positions[0], velocities[0, :3], rates[0], positions[1:], rotations[1:],
+                     velocities[1:, :3], rates[1:], buf[d:e], buf[h:], buf[f:g], positions, velocities)
+    kin.cw = buf[g:h]
+    return kin
+
+
 def _skew(w: np.ndarray) -> np.ndarray:
     """control.skew(w) from floats: its matrix product with the 0/+-1 map picks one entry each
     (exact), so the values are the same."""

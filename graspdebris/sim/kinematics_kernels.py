@@ -9,6 +9,8 @@ no ``fromiter``): the same operations in the same order, so the same bits
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..jit import kernel
 
 
@@ -125,3 +127,77 @@ def forces_write(cw, mass, buf, disturbance, disturbed, thrust, torques, rows):
     for i in range(nb):
         for k in range(6):
             rows[i, k] = buf[i, k]
+
+
+@kernel(error_model="numpy")
+def truth_read(xpos, xmat, qvel, params, buf):
+    """Stepper.kinematics' whole truth read in one pass (kinematics.read_kinematics_compiled bit
+    for bit): from MuJoCo's rows of [debris, agents...], xpos (N, 3), xmat (N, 9), qvel (N, 6)
+    (N = n + 1, contiguous views), fills ``buf`` (21 N + 3 n... rows: :func:`truth_rows`, 3
+    columns) with the copies positions (N rows), rotations (3 N), velocities (2 N), the world
+    rates (N), then truth_block's block (pad, rel, vrel: n each; the CW rows: N) and pad_body
+    (n). The products as numpy makes them, on contiguous operands (the same BLAS calls): each
+    rate R_j w_j (gemv), ``rel @ skew.T`` (gemm, the transposed operand) and ``rel @ R_d``."""
+    N = xpos.shape[0]
+    n = N - 1
+    r_rot, r_vel, r_rate, r_pad = N, 4 * N, 6 * N, 7 * N
+    r_rel, r_vrel, r_cw, r_pb = r_pad + n, r_pad + 2 * n, r_pad + 3 * n, r_pad + 3 * n + N
+    R = np.empty((3, 3))
+    w = np.empty(3)
+    for j in range(N):
+        for k in range(3):
+            buf[j, k] = xpos[j, k]
+        for r in range(3):
+            for k in range(3):
+                x = xmat[j, 3 * r + k]
+                buf[r_rot + 3 * j + r, k] = x
+                R[r, k] = x
+        for k in range(6):
+            buf[r_vel + 2 * j + k // 3, k % 3] = qvel[j, k]
+        for k in range(3):
+            w[k] = qvel[j, 3 + k]
+        rate = np.dot(R, w)
+        for k in range(3):
+            buf[r_rate + j, k] = rate[k]
+    po = params[0]
+    px, py, pz = xpos[0, 0], xpos[0, 1], xpos[0, 2]
+    vx, vy, vz = qvel[0, 0], qvel[0, 1], qvel[0, 2]
+    rel = np.empty((n, 3))
+    for i in range(n):
+        j = i + 1
+        cx = xpos[j, 0] + xmat[j, 2] * po
+        cy = xpos[j, 1] + xmat[j, 5] * po
+        cz = xpos[j, 2] + xmat[j, 8] * po
+        buf[r_pad + i, 0], buf[r_pad + i, 1], buf[r_pad + i, 2] = cx, cy, cz
+        rel[i, 0], rel[i, 1], rel[i, 2] = cx - px, cy - py, cz - pz
+        buf[r_rel + i, 0], buf[r_rel + i, 1], buf[r_rel + i, 2] = rel[i, 0], rel[i, 1], rel[i, 2]
+        wbx, wby = qvel[j, 3], qvel[j, 4]
+        k = r_vrel + i
+        buf[k, 0] = qvel[j, 0] + (xmat[j, 0] * wby - xmat[j, 1] * wbx) * po - vx
+        buf[k, 1] = qvel[j, 1] + (xmat[j, 3] * wby - xmat[j, 4] * wbx) * po - vy
+        buf[k, 2] = qvel[j, 2] + (xmat[j, 6] * wby - xmat[j, 7] * wbx) * po - vz
+    a, c, d, e = params[1], params[2], params[3], params[4]
+    for j in range(N):
+        k = r_cw + j
+        buf[k, 0] = a * xpos[j, 0] + e * qvel[j, 1]
+        buf[k, 1] = 0.0 + d * qvel[j, 0]
+        buf[k, 2] = c * xpos[j, 2] + 0.0
+    x, y, z = buf[r_rate, 0], buf[r_rate, 1], buf[r_rate, 2]
+    skew = np.empty((3, 3))
+    skew[0, 0], skew[0, 1], skew[0, 2] = 0.0, -z, y
+    skew[1, 0], skew[1, 1], skew[1, 2] = z, 0.0, -x
+    skew[2, 0], skew[2, 1], skew[2, 2] = -y, x, 0.0
+    turn = np.dot(rel, skew.T)
+    for r in range(3):
+        for k in range(3):
+            R[r, k] = xmat[0, 3 * r + k]
+    body = np.dot(rel, R)
+    for i in range(n):
+        for k in range(3):
+            buf[r_vrel + i, k] = buf[r_vrel + i, k] - turn[i, k]
+            buf[r_pb + i, k] = body[i, k]
+
+
+def truth_rows(N: int) -> int:
+    """Rows of :func:`truth_read`'s buffer for N bodies (n = N - 1 agents)."""
+    return 7 * N + 3 * (N - 1) + N + (N - 1)

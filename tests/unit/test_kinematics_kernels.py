@@ -225,3 +225,29 @@ def test_forces_write_is_applys_python_bits():
             k(kin.cw, c._body_mass_col, c._force_buf, c._disturbance, c._disturbance_on, thrust, torques, c._xfrc_rows)
         assert same_bits(s._force_buf, c._force_buf), i
         assert same_bits(s._xfrc, c._xfrc), i
+
+
+def test_fused_truth_read_is_the_python_reads_bits():
+    """kinematics_kernels.truth_read through kinematics.read_truth (Stepper.kinematics' one
+    kernel, its products inside) against read_kinematics on copies of the same rows: every
+    field bit for bit (NaN, inf, -0.0 and huge entries among them), the same layouts."""
+    from kernel_support import assert_same
+
+    from graspdebris.sim.kinematics import read_truth, truth_cuts
+
+    k = _need(kk.truth_read)
+    rng = np.random.default_rng(29)
+    coeff = cw_coefficients(CW_P, CW_V)
+    for i in range(4000):
+        pos, rot, vel = _state(rng, i)
+        N = len(pos)
+        offset = float(rng.uniform(0.05, 1.0)) if i % 9 else 0.0
+        params = np.array((offset, *coeff))
+        with np.errstate(all="ignore"):
+            ref = read_kinematics(pos.copy(), rot.copy(), vel.copy(), offset, coeff)
+            got = read_truth(k, (pos, rot.reshape(N, 9), vel), params, (kk.truth_rows(N), 3), truth_cuts(N))
+        for name in FIELDS:
+            a, b = getattr(ref, name), getattr(got, name)
+            assert_same(b, a, products=True)
+            assert b.shape == a.shape and b.flags.c_contiguous == a.flags.c_contiguous, (i, name)
+        assert np.shares_memory(got.debris_position, got.positions)  # (views, as read_kinematics')
