@@ -4,7 +4,7 @@
 Each kernel is the Python path's floating-point operations in its order, on floats read from
 arrays and written into arrays the caller allocates; the standard normal samples are the same
 rows of the same generator blocks (drawn by the caller, in the Python path's order: the random
-stream does not change); matrix products and ``einsum`` stay with the caller, in numpy.
+stream does not change); ``einsum`` stays with the caller, in numpy, and so do matrix products but in :func:`seen_step`.
 
 * :func:`navigation_step`: the navigation error's Gauss-Markov step, the noisy solution of now
   and the propagation of the one ``age`` s old (:meth:`Sensors.navigation`);
@@ -13,6 +13,8 @@ stream does not change); matrix products and ``einsum`` stay with the caller, in
 * :func:`biased_noise`: a + (bias + sigma z) (the debris's acceleration from the
   accelerometers' mean, :meth:`SensorSensing.debris_acceleration`);
 * :func:`delta_v_step`: a burn's dv with its integrated accelerometer error (:meth:`SensorSensing.delta_v`);
+* :func:`seen_step`: :func:`navigation_step` and :func:`rate_noise` with their callers' matrix
+  products in one pass (the products on contiguous operands: numpy's BLAS calls, the same bits);
 * :func:`presence`: the pads' mean sensed normal force over the last k readings against the
   threshold (:meth:`SensorSensing.pads_in_contact`).
 """
@@ -20,6 +22,8 @@ stream does not change); matrix products and ``einsum`` stay with the caller, in
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 from ..jit import kernel
 
@@ -127,3 +131,80 @@ def presence(normals, row, reading, threshold, out):
         for r in range(k):
             s = s + normals[r, c]
         out[c] = s / k > threshold
+
+
+@kernel
+def seen_step(e, consts, z, star, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, old_R, old_sol, fresh, age, buf):
+    """:meth:`Sensors.navigation` (compiled: navigation_step and its products) and
+    :meth:`Sensors.attitude` in one pass, the products inside on contiguous operands (numpy's
+    BLAS calls): e (12,) the navigation error, in place; consts: kick (12), phi, the position
+    bias (3), the gyros' sigma, the attitude bias' rotation (9, rows), the gyros' biases (3 n);
+    z (12,), star (n, 3, 3), zg (n, 3) the streams' samples; the truth R_d (3, 3), p_d, v_d, w_d
+    (3,), R_a (n, 3, 3), w_a (n, 3); accel (3,) or None; old_R, old_sol the solution age s ago
+    (``fresh``: none, the one of now is). buf (12 + 4 n, 3) rows: the rotation of now, its
+    solution (p, v, w), the debris' rotation seen, its p, v, w seen, each agent's rotation
+    seen (3 rows), their rates seen."""
+    n = R_a.shape[0]
+    phi = consts[12]
+    for i in range(12):
+        e[i] = e[i] * phi
+    for i in range(12):
+        e[i] = e[i] + consts[i] * z[i]
+    for i in range(3):
+        buf[3, i] = p_d[i] + consts[13 + i] + e[3 + i]
+        buf[4, i] = v_d[i] + e[6 + i]
+        buf[5, i] = w_d[i] + e[9 + i]
+    if fresh:
+        old_w0, old_w1, old_w2 = buf[5, 0], buf[5, 1], buf[5, 2]
+    else:
+        old_w0, old_w1, old_w2 = old_sol[2, 0], old_sol[2, 1], old_sol[2, 2]
+    rots = np.empty((2, 3, 3))
+    for m in range(2):
+        if m == 0:
+            x, y, zz = e[0], e[1], e[2]
+        else:
+            x, y, zz = old_w0 * age, old_w1 * age, old_w2 * age
+        t2 = x * x + y * y + zz * zz
+        if t2 < 1e-24:
+            a, b = 1.0, 0.5
+        else:
+            t = math.sqrt(t2)
+            if math.isinf(t):  # (math.sin's and cos's domain error in Python)
+                raise ValueError("math domain error")
+            a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
+        bxy, bxz, byz = b * x * y, b * x * zz, b * y * zz
+        R = rots[m]
+        R[0, 0], R[0, 1], R[0, 2] = 1.0 - b * (y * y + zz * zz), bxy - a * zz, bxz + a * y
+        R[1, 0], R[1, 1], R[1, 2] = bxy + a * zz, 1.0 - b * (x * x + zz * zz), byz - a * x
+        R[2, 0], R[2, 1], R[2, 2] = bxz - a * y, byz + a * x, 1.0 - b * (x * x + y * y)
+    B = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            B[r, c] = consts[17 + 3 * r + c]
+    now = np.dot(np.dot(rots[0], B), R_d)
+    turn = np.dot(rots[1], now) if fresh else np.dot(rots[1], old_R)
+    for r in range(3):
+        for c in range(3):
+            buf[r, c] = now[r, c]
+            buf[6 + r, c] = turn[r, c]
+    for i in range(3):  # (the old solution's rows read before the new rows are written: buf's own where fresh)
+        if fresh:
+            op, ov, ow = buf[3, i], buf[4, i], buf[5, i]
+        else:
+            op, ov, ow = old_sol[0, i], old_sol[1, i], old_sol[2, i]
+        if accel is None:
+            buf[9, i] = op + ov * age
+            buf[10, i] = ov
+        else:
+            ai = accel[i]
+            buf[9, i] = op + (ov + (0.5 * age) * ai) * age
+            buf[10, i] = ov + ai * age
+        buf[11, i] = ow
+    sigma = consts[16]
+    for j in range(n):
+        Rj = np.dot(star[j], R_a[j])
+        for r in range(3):
+            for c in range(3):
+                buf[12 + 3 * j + r, c] = Rj[r, c]
+        for c in range(3):
+            buf[12 + 3 * n + j, c] = (w_a[j, c] + consts[26 + 3 * j + c]) + sigma * zg[j, c]

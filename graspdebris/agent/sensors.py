@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..jit import compiled
-from .sensor_kernels import navigation_step, rate_noise
+from .sensor_kernels import navigation_step, rate_noise, seen_step
 
 ARCSEC = math.pi / (180.0 * 3600.0)
 BLOCK = 250  # samples of each noise stream drawn from the generator at once (5 s at 50 Hz)
@@ -147,6 +147,12 @@ class Sensors:
         self._k_nav = None if self.ideal else compiled(navigation_step)
         self._k_rate = None if self.ideal else compiled(rate_noise)
         self._zero3 = np.zeros(3)
+        # navigation and attitude in one kernel (their products inside): its constants, packed
+        self._k_seen = None if self.ideal else compiled(seen_step)
+        self._consts = np.concatenate([self._nav_kick, [self.phi], self.nav_bias_p, [self.gyro_sigma],
+                                       self.nav_bias_R.ravel(), self.gyro_bias.ravel()])
+        self._seen_shape = (12 + 4 * self.n, 3)
+        self._seen_cuts = (12 + 3 * self.n, (self.n, 3, 3))
 
     def memory(self) -> tuple:
         """The state the readings go on from (the generator's, the drawn blocks, the navigation
@@ -233,6 +239,42 @@ class Sensors:
         nav.append((R, sol))
         q = out[2]
         return out[1] @ (R if old is None else old[0]), q[0], q[1], q[2]
+
+    def navigation_attitude(self, R_d, p_d, v_d, w_d, accel, R_a, w_a):
+        """:meth:`navigation` (R_d, p_d, v_d, w_d, accel) then :meth:`attitude` (R_a, w_a): their six
+        readings, the same draws in the same order; compiled, one kernel (:func:`~.sensor_kernels.seen_step`:
+        the same floats and products, where the rotations are contiguous float arrays; the
+        readings views of one fresh buffer, the kept solution too)."""
+        k = self._k_seen
+        if k is None or type(R_d) is not np.ndarray or type(R_a) is not np.ndarray or type(w_a) is not np.ndarray \
+                or w_a.shape != self.gyro_bias.shape or R_a.dtype != np.float64 or R_d.dtype != np.float64 \
+                or not (R_d.flags.c_contiguous and R_a.flags.c_contiguous):
+            return self.navigation(R_d, p_d, v_d, w_d, accel) + self.attitude(R_a, w_a)
+        star, gyro = self._star, self._streams.get(self._gyro_key)
+        if gyro is None or star._i >= BLOCK or gyro._i >= BLOCK:  # a block is drawn: the two calls (their order of draws)
+            return self.navigation(R_d, p_d, v_d, w_d, accel) + self.attitude(R_a, w_a)
+        nav = self._nav
+        m = len(nav)  # m: how many are kept after this one is appended (as _navigation_compiled)
+        if m == nav.maxlen:
+            old = nav[1] if m > 1 else None  # (None: the one of now)
+        else:
+            old = nav[0] if m else None
+            m += 1
+        buf = np.empty(self._seen_shape)
+        z, zs, zg = self._next(_NAV), star.next(), gyro.next()  # (the Python path's order)
+        try:
+            if old is None:
+                k(self._nav_err, self._consts, z, zs, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, buf, buf, True, 0.0, buf)
+            else:
+                k(self._nav_err, self._consts, z, zs, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, old[0], old[1], False,
+                  (m - 1) * self.dt, buf)
+        except ValueError:  # (navigation's, before attitude's draws: they are taken back)
+            star._i -= 1
+            gyro._i -= 1
+            raise
+        nav.append((buf[:3], buf[3:6]))
+        c, shape = self._seen_cuts
+        return buf[6:9], buf[9], buf[10], buf[11], buf[12:c].reshape(shape), buf[c:]
 
     def attitude(self, R_a, w_a):
         """Each agent's attitude (n, 3, 3) and angular velocity (n, 3) world from its star tracker

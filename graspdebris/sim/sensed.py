@@ -117,9 +117,9 @@ class SensorSensing(Sensing):
 
     def kinematics(self, truth: Kinematics) -> Kinematics:
         s = self.sensors
-        R_d, p_d, v_d, w_d = s.navigation(truth.debris_rotation, truth.debris_position, truth.debris_velocity,
-                                          truth.debris_rate, self._accel)
-        R_a, w_a = s.attitude(truth.agent_rotation, truth.agent_rate)
+        R_d, p_d, v_d, w_d, R_a, w_a = s.navigation_attitude(truth.debris_rotation, truth.debris_position,
+                                                             truth.debris_velocity, truth.debris_rate, self._accel,
+                                                             truth.agent_rotation, truth.agent_rate)
         return _Seen(R_d, p_d, v_d, w_d, truth.agent_position, R_a, truth.agent_velocity, w_a, truth.pad_body,
                      truth.pad_velocity, truth, self.pad_offset)
 

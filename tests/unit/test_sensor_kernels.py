@@ -129,7 +129,7 @@ def test_presence_kernel():
 
 
 def python_path(s: SensorSensing) -> SensorSensing:
-    for obj, names in ((s, ("_k_noise", "_k_biased", "_k_dv", "_k_presence")), (s.sensors, ("_k_nav", "_k_rate"))):
+    for obj, names in ((s, ("_k_noise", "_k_biased", "_k_dv", "_k_presence")), (s.sensors, ("_k_nav", "_k_rate", "_k_seen"))):
         for name in names:
             setattr(obj, name, None)
     s._dv_err = [0.0, 0.0, 0.0]
@@ -185,7 +185,7 @@ def test_sensing_compiled_equals_python(latency):
 def test_sensors_navigation_without_accel():
     """Sensors alone (no measured acceleration: the propagation without it)."""
     made = [Sensors(SensingParams(), 3, 0.02, np.random.default_rng(5)) for _ in range(2)]
-    made[1]._k_nav = made[1]._k_rate = None
+    made[1]._k_nav = made[1]._k_rate = made[1]._k_seen = None
     rng = np.random.default_rng(6)
     for _ in range(600):
         R, p, v, w = np.eye(3), rng.normal(size=3), rng.normal(size=3), rng.normal(0, 0.1, 3)
@@ -193,3 +193,60 @@ def test_sensors_navigation_without_accel():
         a, b = [s.navigation(R, p, v, w) + s.attitude(Ra, wa) for s in made]
         assert all(same(x, y) for x, y in zip(a, b))
     assert made[0].rng.bit_generator.state == made[1].rng.bit_generator.state
+
+
+@pytest.mark.parametrize("latency", [0.1, 0.0, 0.02])
+def test_seen_step_is_navigation_and_attitude(latency):
+    """Sensors.navigation_attitude (sensor_kernels.seen_step, its products inside) against
+    navigation then attitude on the Python path: the same six readings, kept solutions, error
+    and generator state, over 2,000 ticks of random truths with NaN, inf and huge entries, with
+    and without the measured acceleration, across the blocks' refills and a memory restore; an
+    infinite rotation vector of the error raises in both, the draws and state left the same."""
+    from kernel_support import assert_same
+
+    from rotation_support import random_rotations
+
+    n = 4
+    made = [Sensors(SensingParams(nav_latency=latency), n, 0.02, np.random.default_rng(11)) for _ in range(2)]
+    fast, slow = made
+    slow._k_nav = slow._k_rate = slow._k_seen = None
+    assert fast._k_seen is not None
+    rng = np.random.default_rng(12)
+    raised = 0
+    for t in range(2000):
+        if t == 1200:
+            saved = fast.memory(), slow.memory()
+        if t == 1500:
+            fast.restore_memory(saved[0])
+            slow.restore_memory(saved[1])
+        bad = 0.02 if t % 3 == 0 else 0.0
+        R = random_rotations(rng, n + 1)
+        if bad and t % 2:
+            R[rng.integers(0, n + 1), rng.integers(0, 3), rng.integers(0, 3)] = rng.choice([np.nan, np.inf, 1e300])
+        p, v, w = spiky(rng, 3, 5.0, bad), spiky(rng, 3, 0.01, bad), spiky(rng, 3, 0.01, bad)
+        w[~(np.abs(w) < 1e100)] = np.nan  # (an infinite kept rate raises after the Python path keeps it, not before)
+        if t % 97 == 5:
+            for s in made:
+                s._nav_err[0] = np.inf  # an infinite rotation vector of the error: math's domain error
+        wa = spiky(rng, (n, 3), 0.01, bad)
+        accel = None if t % 4 == 0 else spiky(rng, 3, 1e-3, bad)
+        got = []
+        for s in made:
+            try:
+                got.append(s.navigation_attitude(R[0], p, v, w, accel, R[1:], wa))
+            except ValueError:
+                got.append("raised")
+        if got[0] == "raised" or got[1] == "raised":
+            assert got[0] == got[1] == "raised", t
+            raised += 1
+            for s in made:
+                s._nav_err[:] = 1e-4
+        else:
+            for a, b in zip(*got):
+                assert_same(a, b, products=True)
+        assert fast.rng.bit_generator.state == slow.rng.bit_generator.state, t
+        assert same(fast._nav_err, slow._nav_err) and len(fast._nav) == len(slow._nav), t
+        for (Rf, sol), (Rs, q, u, r) in zip(fast._nav, slow._nav):
+            assert_same(Rf, Rs, products=True)
+            assert same(sol, np.array((q, u, r))), t
+    assert raised > 0
