@@ -208,3 +208,22 @@ def seen_step(e, consts, z, star, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, old_R
                 buf[12 + 3 * j + r, c] = Rj[r, c]
         for c in range(3):
             buf[12 + 3 * n + j, c] = (w_a[j, c] + consts[26 + 3 * j + c]) + sigma * zg[j, c]
+
+
+@kernel
+def sensed_presence(force, sigma, z, axes, normals, row, threshold, out):
+    """:meth:`SensorSensing.pads_in_contact`'s pass in one: each pad's sensed force (force (n, 3)
+    + sigma z, :func:`add_noise`), its normal component along its axis (axes (n, 3), any
+    strides: ``np.einsum("nd,nd->n")``'s sum, from 0.0 in d order, then added to the output's
+    0.0) into the ring's row ``row``, then :func:`presence`'s test into out (n,) bool."""
+    k, n = normals.shape
+    for c in range(n):
+        s = 0.0
+        for d in range(3):
+            s += (force[c, d] + sigma * z[c, d]) * axes[c, d]
+        normals[row, c] = 0.0 + s
+    for c in range(n):
+        s = 0.0
+        for r in range(k):
+            s = s + normals[r, c]
+        out[c] = s / k > threshold

@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from ..agent.sensor_kernels import add_noise, biased_noise, delta_v_step, presence
+from ..agent.sensor_kernels import add_noise, biased_noise, delta_v_step, presence, sensed_presence
 from ..agent.sensors import SensingParams, Sensors, small_rotation
 from ..jit import compiled
 from .burns import SettleNoise
@@ -61,6 +61,7 @@ class SensorSensing(Sensing):
         k = (None,) * 4 if self.sensors.ideal else tuple(compiled(f) for f in (add_noise, biased_noise, delta_v_step,
                                                                               presence))
         self._k_noise, self._k_biased, self._k_dv, self._k_presence = k
+        self._k_pads = None if self.sensors.ideal else compiled(sensed_presence)  # (the two passes and einsum in one)
         self._keys = (("force", (self.n, 3)), ("accel_mean", (3,)), ("angular", (3,)))  # (Sensors.normals')
         self._dv_err = self._dv_zero()  # the dv's accumulated accelerometer error (floats)
         self._accel = None  # the last measured debris acceleration (propagates the navigation's latency)
@@ -100,6 +101,13 @@ class SensorSensing(Sensing):
         the agent). Without a force (a caller that has none): the truth."""
         if self.sensors.ideal or pad_force is None or push_axes is None:
             return truth
+        if self._k_pads is not None and type(pad_force) is np.ndarray and type(push_axes) is np.ndarray \
+                and pad_force.shape == push_axes.shape == (self.n, 3):
+            out = np.empty(self.n, bool)
+            self._k_pads(pad_force, self.params.force_noise, self.sensors.sample(self._keys[0]), push_axes,
+                         self._normals, self._normal_i, self.presence_threshold, out)
+            self._normal_i = (self._normal_i + 1) % self.presence_ticks
+            return out
         if self._k_presence is not None and isinstance(pad_force, np.ndarray) and pad_force.shape == (self.n, 3):
             # (the same draw, floats and einsum; the ring's sum in its order, in the kernel)
             f = np.empty(pad_force.shape)
