@@ -201,3 +201,29 @@ def truth_read(xpos, xmat, qvel, params, buf):
 def truth_rows(N: int) -> int:
     """Rows of :func:`truth_read`'s buffer for N bodies (n = N - 1 agents)."""
     return 7 * N + 3 * (N - 1) + N + (N - 1)
+
+
+@kernel
+def tick_save(qvel_rows, scratch, pads):
+    """:func:`step_save` on the rows: qvel_rows (N, 6) [debris, agents...]; scratch (3 N,) takes
+    the debris' linear velocity then, with ``pads``, the agents' in turn."""
+    for k in range(3):
+        scratch[k] = qvel_rows[0, k]
+    if pads:
+        for i in range(1, qvel_rows.shape[0]):
+            for k in range(3):
+                scratch[3 * i + k] = qvel_rows[i, k]
+
+
+@kernel
+def tick_settle(impulse, qvel_rows, xfrc_rows, scratch, consts, pads, pad_force):
+    """:func:`step_settle` on the rows (qvel_rows (N, 6), xfrc_rows (N, 6) [debris, agents...],
+    scratch :func:`tick_save`'s), consts (m / dt, K, tick_dt, the agents' masses (n))."""
+    m, K, dt = consts[0], consts[1], consts[2]
+    for k in range(3):
+        impulse[k] = impulse[k] + (m * (qvel_rows[0, k] - scratch[k]) - K * xfrc_rows[0, k])
+    if pads:
+        for i in range(qvel_rows.shape[0] - 1):
+            mi = consts[3 + i]
+            for k in range(3):
+                pad_force[i, k] = xfrc_rows[i + 1, k] - mi * (qvel_rows[i + 1, k] - scratch[3 * i + 3 + k]) / dt

@@ -20,8 +20,8 @@ import numpy as np
 from ..jit import compiled
 from .kinematics import (Kinematics, cw_coefficients, cw_rows, read_kinematics, read_kinematics_compiled, read_truth,
                          truth_cuts)
-from .kinematics_kernels import (cw_one, forces_write, state_bounded, step_save, step_settle, truth_block, truth_read,
-                                 truth_rows)
+from .kinematics_kernels import (cw_one, forces_write, state_bounded, step_save, step_settle, tick_save, tick_settle,
+                                 truth_block, truth_read, truth_rows)
 
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
@@ -131,6 +131,15 @@ class Stepper:
                 self._v0, self._va0 = np.zeros(3), np.zeros((n, 3))
                 self._agent_f = self._xfrc[self._agent_bodies_sel]  # (n, 6) view
                 self._agent_mass_arr = np.array(self._agent_mass)
+        # the same on the rows (fewer arguments) where the rows are views: their scratch and constants
+        self._k_tick = None
+        if n and self._rows is not None and self._xfrc_rows is not None:
+            save, settle = compiled(tick_save), compiled(tick_settle)
+            if save is not None and settle is not None:
+                self._k_tick = save, settle
+                self._scratch = np.zeros(3 * (n + 1))
+                self._tick_consts = np.array([self._debris_mass_per_dt, self.ticks_per_control, self.tick_dt,
+                                              *self._agent_mass])
         mujoco.mj_forward(self.model, data)
 
     def refresh_masses(self) -> None:
@@ -140,6 +149,8 @@ class Stepper:
         self._agent_mass = self._body_mass_col[1:, 0].tolist()  # floats (the pad forces)
         if self._k_step is not None:
             self._agent_mass_arr[:] = self._agent_mass
+        if self._k_tick is not None:
+            self._tick_consts[3:] = self._agent_mass
 
     # --- what acts on the bodies ------------------------------------------------------
     @property
@@ -237,7 +248,13 @@ class Stepper:
         m (v_K - v_0) / dt = sum over the steps of (qfrc_constraint + the tick's constant
         xfrc_applied force) (tests/sim/test_runner_tick.py checks it against the per-step sum)."""
         K = self.ticks_per_control
-        if self._k_step is not None:  # the same, compiled
+        if self._k_tick is not None:  # the same, compiled on the rows
+            save, settle = self._k_tick
+            pads, rows = self.measure_pads, self._rows[2]
+            save(rows, self._scratch, pads)
+            mujoco.mj_step(self.model, self.data, K)
+            settle(self.impulse, rows, self._xfrc_rows, self._scratch, self._tick_consts, pads, self.pad_force)
+        elif self._k_step is not None:  # the same, compiled
             save, settle = self._k_step
             pads = self.measure_pads
             save(self._qv_debris, self._v0, self._agent_v, self._va0, pads)

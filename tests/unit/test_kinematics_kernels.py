@@ -139,6 +139,7 @@ def _fake_stepper(rng, n, pads):
 
 def test_step_passes_are_advances_python_bits():
     save, settle = _need(kk.step_save), _need(kk.step_settle)
+    tick_save, tick_settle = _need(kk.tick_save), _need(kk.tick_settle)
     rng = np.random.default_rng(14)
     for i in range(5000):
         n, pads = int(rng.integers(1, 7)), bool(i % 3)
@@ -148,6 +149,7 @@ def test_step_passes_are_advances_python_bits():
             getattr(c, name)[...] = getattr(s, name)
         c._agent_mass, c._debris_mass_per_dt, c.tick_dt = s._agent_mass, s._debris_mass_per_dt, s.tick_dt
         K = int(rng.integers(1, 20))
+        impulse0, qvel = s.impulse.copy(), s._qvel.copy()
         # the Python path (Stepper.advance's helpers, on the namespace)
         v0 = s._qv_debris.tolist()
         va0 = Stepper._agent_velocities(s) if pads else None
@@ -167,6 +169,16 @@ def test_step_passes_are_advances_python_bits():
                    c._xfrc[c._agent_bodies_sel], c._agent_v, va0c, np.array(c._agent_mass), c.tick_dt)
         assert same_bits(s.impulse, c.impulse), i
         assert same_bits(s.pad_force, c.pad_force), i
+        # the rows' kernels (Stepper.advance where the rows are views), on a third copy
+        xfrc, imp, pad_force, scratch = c._xfrc.copy(), impulse0, np.zeros((n, 3)), np.zeros(3 * n + 3)
+        rows = qvel[3 : 3 + 6 * (n + 1)].reshape(n + 1, 6)
+        tick_save(rows, scratch, pads)
+        qvel += step
+        with np.errstate(all="ignore"):
+            tick_settle(imp, rows, xfrc[: n + 1], scratch, np.array([c._debris_mass_per_dt, K, c.tick_dt, *c._agent_mass]),
+                        pads, pad_force)
+        assert same_bits(s.impulse, imp), i
+        assert same_bits(s.pad_force, pad_force), i
 
 
 def test_state_bounded_is_instabilitys_usual_case():
