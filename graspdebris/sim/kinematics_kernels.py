@@ -3,8 +3,9 @@
 Each kernel is the Python path's per-float loop of :mod:`graspdebris.sim.kinematics` or
 :mod:`graspdebris.sim.stepping` written over the arrays themselves (no ``tolist``, no lists,
 no ``fromiter``): the same operations in the same order, so the same bits
-(tests/unit/test_kinematics_kernels.py). The matrix products (the world rates, ``rel @ skew.T``,
-``rel @ R_d``) stay in numpy, outside.
+(tests/unit/test_kinematics_kernels.py). truth_block leaves the matrix products (the world rates,
+``rel @ skew.T``, ``rel @ R_d``) to numpy; :func:`truth_read`, the whole read, makes them inside on
+contiguous operands (numba calls the BLAS routines numpy does: graspdebris/jit.py).
 """
 
 from __future__ import annotations
@@ -133,8 +134,8 @@ def forces_write(cw, mass, buf, disturbance, disturbed, thrust, torques, rows):
 def truth_read(xpos, xmat, qvel, params, buf):
     """Stepper.kinematics' whole truth read in one pass (kinematics.read_kinematics_compiled bit
     for bit): from MuJoCo's rows of [debris, agents...], xpos (N, 3), xmat (N, 9), qvel (N, 6)
-    (N = n + 1, contiguous views), fills ``buf`` (21 N + 3 n... rows: :func:`truth_rows`, 3
-    columns) with the copies positions (N rows), rotations (3 N), velocities (2 N), the world
+    (N = n + 1, contiguous views), fills ``buf`` (8 N + 4 n rows, :func:`truth_rows`; 3 columns)
+    with the copies positions (N rows), rotations (3 N), velocities (2 N), the world
     rates (N), then truth_block's block (pad, rel, vrel: n each; the CW rows: N) and pad_body
     (n). The products as numpy makes them, on contiguous operands (the same BLAS calls): each
     rate R_j w_j (gemv), ``rel @ skew.T`` (gemm, the transposed operand) and ``rel @ R_d``."""
