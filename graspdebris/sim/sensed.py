@@ -144,7 +144,8 @@ class SensorSensing(Sensing):
     def debris_angular_acceleration(self, angular_body: np.ndarray) -> np.ndarray:
         if self.sensors.ideal:
             return angular_body
-        if self._k_noise is not None and np.shape(angular_body) == (3,):
+        if self._k_noise is not None and (angular_body.shape if type(angular_body) is np.ndarray
+                                          else np.shape(angular_body)) == (3,):  # (np.shape's dispatch: ~0.4 us)
             out = np.empty(3)
             self._k_noise(angular_body, self.rate_sigma, self.sensors.sample(self._keys[2]), out)
             return out
