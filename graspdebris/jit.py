@@ -6,7 +6,11 @@ loops over plain arrays and compiled. Rules every kernel keeps (its unit test ch
 random inputs, NaN and inf included):
 
 * the same floating-point operations in the same order as the Python path it replaces, so the
-  same bits (numba compiles without fast-math: no reassociation, no fused multiply-add);
+  same bits (numba compiles without fast-math: no reassociation, no fused multiply-add unless a
+  kernel asks for one: agent/actuator_kernels.py and sim/attitude_kernels.py write their small
+  products as OpenBLAS's own small-matrix arithmetic, a chain of fused multiply-adds over k from
+  0.0, and use it only where a check on the machine, once per process and agent count, finds it
+  gives the BLAS calls' bits; elsewhere they call BLAS);
 * a matrix product (``a @ b``) may be inside a kernel where numpy's operands are contiguous:
   numba calls the same OpenBLAS routine (gemm, gemv, dot) numpy calls, so the same bits
   (tests/unit/test_jit.py checks it on the machine; 0 differences in 35,000 random products on
