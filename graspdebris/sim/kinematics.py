@@ -128,15 +128,18 @@ def truth_cuts(N: int) -> tuple:
     return N, 4 * N, 6 * N, 7 * N, 7 * N + n, 7 * N + 2 * n, 7 * N + 3 * n, 8 * N + 3 * n, (N, 3, 3), (N, 6)
 
 
-def read_truth(read_kernel, rows: tuple, params: np.ndarray, shape: tuple, cuts: tuple) -> Kinematics:
+def read_truth(read_kernel, rows: tuple, params: np.ndarray, shape: tuple, cuts: tuple,
+               fused: bool = False) -> Kinematics:
     """:func:`read_kinematics_compiled` of copies of ``rows`` bit for bit, all in one kernel:
     ``read_kernel`` is ``compiled(kinematics_kernels.truth_read)``, rows (xpos (N, 3), xmat (N, 9),
     qvel (N, 6)) MuJoCo's rows of [debris, agents...], ``shape`` (truth_rows(N), 3) and ``cuts``
     :func:`truth_cuts`. One fresh buffer; the snapshot's arrays are its views (the debris' and
-    agents' rows views of positions, rotations, velocities and rates, as there)."""
+    agents' rows views of positions, rotations, velocities and rates, as there). ``fused``: the
+    kernel's products as fused multiply-adds (``kinematics_kernels.fused_truth_read``'s kernel,
+    where ``truth_fused_matches`` finds them the BLAS calls' bits)."""
     buf = np.empty(shape)
     xpos, xmat, qvel = rows
-    read_kernel(xpos, xmat, qvel, params, buf)
+    read_kernel(xpos, xmat, qvel, params, buf, fused)
     a, b, c, d, e, f, g, h, shape_r, shape_v = cuts
     positions, rotations, velocities, rates = buf[:a], buf[a:b].reshape(shape_r), buf[b:c].reshape(shape_v), buf[c:d]
     kin = Kinematics(rotations[0], positions[0], velocities[0, :3], rates[0], positions[1:], rotations[1:],

@@ -10,9 +10,11 @@ contiguous operands (numba calls the BLAS routines numpy does: graspdebris/jit.p
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-from ..jit import kernel
+from ..jit import compiled, enabled, kernel
 
 
 @kernel
@@ -130,15 +132,44 @@ def forces_write(cw, mass, buf, disturbance, disturbed, thrust, torques, rows):
             rows[i, k] = buf[i, k]
 
 
+def _fma(a, b, c):  # pragma: no cover (replaced by numba's fused multiply-add: fused_truth_read)
+    raise RuntimeError("a compiled kernel's fused multiply-add")
+
+
+_FMA_STAND_IN = _fma
+
+
+def fused_truth_read():
+    """The compiled :func:`truth_read` with this module's ``_fma`` numba's fused multiply-add
+    (llvm.fma: a * b + c rounded once), or None (no numba, GRASPDEBRIS_NO_JIT); as
+    agent/actuator_kernels.py's ``fused_tick``."""
+    if not enabled():
+        return None
+    if _fma is _FMA_STAND_IN:  # (made once)
+        from numba import types
+        from numba.extending import intrinsic
+
+        @intrinsic
+        def fma(typingctx, a, b, c):
+            sig = types.float64(types.float64, types.float64, types.float64)
+            return sig, lambda context, builder, signature, args: builder.fma(*args)
+
+        globals()["_fma"] = fma
+    return compiled(truth_read)
+
+
 @kernel(error_model="numpy")
-def truth_read(xpos, xmat, qvel, params, buf):
+def truth_read(xpos, xmat, qvel, params, buf, fused=False):
     """Stepper.kinematics' whole truth read in one pass (kinematics.read_kinematics_compiled bit
     for bit): from MuJoCo's rows of [debris, agents...], xpos (N, 3), xmat (N, 9), qvel (N, 6)
     (N = n + 1, contiguous views), fills ``buf`` (8 N + 4 n rows, :func:`truth_rows`; 3 columns)
     with the copies positions (N rows), rotations (3 N), velocities (2 N), the world
     rates (N), then truth_block's block (pad, rel, vrel: n each; the CW rows: N) and pad_body
     (n). The products as numpy makes them, on contiguous operands (the same BLAS calls): each
-    rate R_j w_j (gemv), ``rel @ skew.T`` (gemm, the transposed operand) and ``rel @ R_d``."""
+    rate R_j w_j (gemv), ``rel @ skew.T`` (gemm, the transposed operand) and ``rel @ R_d``; or
+    (``fused``) OpenBLAS's small-matrix arithmetic itself: the gemv's row r
+    0 + fma(R[r, 2], w[2], fma(R[r, 0], w[0], R[r, 1] w[1])), each gemm entry fused multiply-adds
+    over k from 0.0 (:func:`truth_fused_matches` checks that it gives the BLAS calls' bits here)."""
     N = xpos.shape[0]
     n = N - 1
     r_rot, r_vel, r_rate, r_pad = N, 4 * N, 6 * N, 7 * N
@@ -157,9 +188,13 @@ def truth_read(xpos, xmat, qvel, params, buf):
             buf[r_vel + 2 * j + k // 3, k % 3] = qvel[j, k]
         for k in range(3):
             w[k] = qvel[j, 3 + k]
-        rate = np.dot(R, w)
-        for k in range(3):
-            buf[r_rate + j, k] = rate[k]
+        if fused:
+            for k in range(3):
+                buf[r_rate + j, k] = 0.0 + _fma(R[k, 2], w[2], _fma(R[k, 0], w[0], R[k, 1] * w[1]))
+        else:
+            rate = np.dot(R, w)
+            for k in range(3):
+                buf[r_rate + j, k] = rate[k]
     po = params[0]
     px, py, pz = xpos[0, 0], xpos[0, 1], xpos[0, 2]
     vx, vy, vz = qvel[0, 0], qvel[0, 1], qvel[0, 2]
@@ -188,15 +223,54 @@ def truth_read(xpos, xmat, qvel, params, buf):
     skew[0, 0], skew[0, 1], skew[0, 2] = 0.0, -z, y
     skew[1, 0], skew[1, 1], skew[1, 2] = z, 0.0, -x
     skew[2, 0], skew[2, 1], skew[2, 2] = -y, x, 0.0
-    turn = np.dot(rel, skew.T)
     for r in range(3):
         for k in range(3):
             R[r, k] = xmat[0, 3 * r + k]
+    if fused:
+        for i in range(n):
+            for k in range(3):
+                t = 0.0
+                b = 0.0
+                for q in range(3):
+                    t = _fma(rel[i, q], skew[k, q], t)
+                    b = _fma(rel[i, q], R[q, k], b)
+                buf[r_vrel + i, k] = buf[r_vrel + i, k] - t
+                buf[r_pb + i, k] = b
+        return
+    turn = np.dot(rel, skew.T)
     body = np.dot(rel, R)
     for i in range(n):
         for k in range(3):
             buf[r_vrel + i, k] = buf[r_vrel + i, k] - turn[i, k]
             buf[r_pb + i, k] = body[i, k]
+
+
+@functools.cache
+def truth_fused_matches(N: int, draws: int = 400) -> bool:
+    """:func:`truth_read` with ``fused`` gives the BLAS calls' bits for N bodies on this machine:
+    the whole buffer on random rows (many magnitudes, signed zeros, inf and NaN); False without
+    numba."""
+    k = fused_truth_read()
+    if k is None:
+        return False
+    rng = np.random.default_rng(20261227 + N)
+    for d in range(draws):
+        def rows(*shape):
+            x = rng.standard_normal(shape) * np.exp(rng.uniform(-6.0, 6.0, shape))
+            u = rng.random(shape)
+            x[u < 0.03], x[(u >= 0.03) & (u < 0.06)] = 0.0, -0.0
+            if d % 4 == 0:
+                x[(u >= 0.06) & (u < 0.07)], x[(u >= 0.07) & (u < 0.08)] = np.inf, np.nan
+            return x
+
+        args = (rows(N, 3), rows(N, 9), rows(N, 6), rows(5))
+        a, b = np.empty((truth_rows(N), 3)), np.empty((truth_rows(N), 3))
+        k(*args, a, True)
+        k(*args, b, False)
+        na, nb = np.isnan(a), np.isnan(b)
+        if not (np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64))):
+            return False
+    return True
 
 
 def truth_rows(N: int) -> int:

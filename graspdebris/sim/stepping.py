@@ -20,8 +20,8 @@ import numpy as np
 from ..jit import compiled
 from .kinematics import (Kinematics, cw_coefficients, cw_rows, read_kinematics, read_kinematics_compiled, read_truth,
                          truth_cuts)
-from .kinematics_kernels import (cw_one, forces_write, state_bounded, step_save, step_settle, tick_save, tick_settle,
-                                 truth_block, truth_read, truth_rows)
+from .kinematics_kernels import (cw_one, forces_write, fused_truth_read, state_bounded, step_save, step_settle,
+                                 tick_save, tick_settle, truth_block, truth_fused_matches, truth_rows)
 
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
@@ -114,9 +114,11 @@ class Stepper:
         self._params = np.array((self.pad_offset, *self._cw))
         self._k_truth, self._k_cw = compiled(truth_block), compiled(cw_one)
         # the whole read in one kernel where the rows are views: its buffer's rows and the cuts
-        self._k_read = compiled(truth_read) if self._rows is not None else None
+        # (its products as fused multiply-adds where they give the BLAS calls' bits on this machine)
+        self._k_read = fused_truth_read() if self._rows is not None else None
         if self._k_read is not None:
             N = n + 1
+            self._read_fused = truth_fused_matches(N)
             self._read_shape = (truth_rows(N), 3)
             self._read_rows = (self._rows[0], self._rows[1].reshape(N, 9), self._rows[2])
             self._cuts = truth_cuts(N)
@@ -220,7 +222,8 @@ class Stepper:
     def kinematics(self) -> Kinematics:
         """The true state now (copies), its CW pseudo-accelerations filled in."""
         if self._k_read is not None:  # the same, one kernel into one fresh buffer (its views)
-            return read_truth(self._k_read, self._read_rows, self._params, self._read_shape, self._cuts)
+            return read_truth(self._k_read, self._read_rows, self._params, self._read_shape, self._cuts,
+                              self._read_fused)
         if self._rows is not None:  # views of the rows, made once: one copy each
             xpos, xmat, qvel = self._rows
             positions, rotations, velocities = xpos.copy(), xmat.copy(), qvel.copy()

@@ -247,7 +247,9 @@ def test_fused_truth_read_is_the_python_reads_bits():
 
     from graspdebris.sim.kinematics import read_truth, truth_cuts
 
-    k = _need(kk.truth_read)
+    k = kk.fused_truth_read()
+    if k is None:
+        pytest.skip("numba missing or GRASPDEBRIS_NO_JIT")
     rng = np.random.default_rng(29)
     coeff = cw_coefficients(CW_P, CW_V)
     for i in range(4000):
@@ -258,8 +260,13 @@ def test_fused_truth_read_is_the_python_reads_bits():
         with np.errstate(all="ignore"):
             ref = read_kinematics(pos.copy(), rot.copy(), vel.copy(), offset, coeff)
             got = read_truth(k, (pos, rot.reshape(N, 9), vel), params, (kk.truth_rows(N), 3), truth_cuts(N))
+            fused = kk.truth_fused_matches(N)
+            if fused:  # (the fused multiply-adds where they are the BLAS calls' bits here: Stepper.kinematics')
+                also = read_truth(k, (pos, rot.reshape(N, 9), vel), params, (kk.truth_rows(N), 3), truth_cuts(N), True)
         for name in FIELDS:
             a, b = getattr(ref, name), getattr(got, name)
             assert_same(b, a, products=True)
             assert b.shape == a.shape and b.flags.c_contiguous == a.flags.c_contiguous, (i, name)
+            if fused:
+                assert_same(getattr(also, name), a, products=True)
         assert np.shares_memory(got.debris_position, got.positions)  # (views, as read_kinematics')
