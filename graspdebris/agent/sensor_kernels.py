@@ -21,11 +21,12 @@ stream does not change); ``einsum`` stays with the caller, in numpy, and so do m
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
-from ..jit import kernel
+from ..jit import compiled, enabled, kernel
 
 
 @kernel
@@ -133,8 +134,35 @@ def presence(normals, row, reading, threshold, out):
         out[c] = s / k > threshold
 
 
+def _fma(a, b, c):  # pragma: no cover (replaced by numba's fused multiply-add: fused_seen_step)
+    raise RuntimeError("a compiled kernel's fused multiply-add")
+
+
+_FMA_STAND_IN = _fma
+
+
+def fused_seen_step():
+    """The compiled :func:`seen_step` with this module's ``_fma`` numba's fused multiply-add
+    (llvm.fma: a * b + c rounded once), or None (no numba, GRASPDEBRIS_NO_JIT); as
+    agent/actuator_kernels.py's ``fused_tick``."""
+    if not enabled():
+        return None
+    if _fma is _FMA_STAND_IN:  # (made once)
+        from numba import types
+        from numba.extending import intrinsic
+
+        @intrinsic
+        def fma(typingctx, a, b, c):
+            sig = types.float64(types.float64, types.float64, types.float64)
+            return sig, lambda context, builder, signature, args: builder.fma(*args)
+
+        globals()["_fma"] = fma
+    return compiled(seen_step)
+
+
 @kernel
-def seen_step(e, consts, z, star, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, old_R, old_sol, fresh, age, buf):
+def seen_step(e, consts, z, star, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, old_R, old_sol, fresh, age, buf,
+              fused=False):
     """:meth:`Sensors.navigation` (compiled: navigation_step and its products) and
     :meth:`Sensors.attitude` in one pass, the products inside on contiguous operands (numpy's
     BLAS calls): e (12,) the navigation error, in place; consts: kick (12), phi, the position
@@ -143,7 +171,9 @@ def seen_step(e, consts, z, star, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, old_R
     (3,), R_a (n, 3, 3), w_a (n, 3); accel (3,) or None; old_R, old_sol the solution age s ago
     (``fresh``: none, the one of now is). buf (12 + 4 n, 3) rows: the rotation of now, its
     solution (p, v, w), the debris' rotation seen, its p, v, w seen, each agent's rotation
-    seen (3 rows), their rates seen."""
+    seen (3 rows), their rates seen. ``fused``: the 3 x 3 products as OpenBLAS's own arithmetic,
+    each entry fused multiply-adds over k from 0.0, no BLAS call (where :func:`seen_fused_matches`
+    finds them the BLAS calls' bits on the machine)."""
     n = R_a.shape[0]
     phi = consts[12]
     for i in range(12):
@@ -181,8 +211,31 @@ def seen_step(e, consts, z, star, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, old_R
     for r in range(3):
         for c in range(3):
             B[r, c] = consts[17 + 3 * r + c]
-    now = np.dot(np.dot(rots[0], B), R_d)
-    turn = np.dot(rots[1], now) if fresh else np.dot(rots[1], old_R)
+    if fused:
+        RB = np.empty((3, 3))
+        now = np.empty((3, 3))
+        turn = np.empty((3, 3))
+        for r in range(3):
+            for c in range(3):
+                acc = 0.0
+                for q in range(3):
+                    acc = _fma(rots[0, r, q], B[q, c], acc)
+                RB[r, c] = acc
+        for r in range(3):
+            for c in range(3):
+                acc = 0.0
+                for q in range(3):
+                    acc = _fma(RB[r, q], R_d[q, c], acc)
+                now[r, c] = acc
+        for r in range(3):
+            for c in range(3):
+                acc = 0.0
+                for q in range(3):
+                    acc = _fma(rots[1, r, q], (now[q, c] if fresh else old_R[q, c]), acc)
+                turn[r, c] = acc
+    else:
+        now = np.dot(np.dot(rots[0], B), R_d)
+        turn = np.dot(rots[1], now) if fresh else np.dot(rots[1], old_R)
     for r in range(3):
         for c in range(3):
             buf[r, c] = now[r, c]
@@ -202,12 +255,58 @@ def seen_step(e, consts, z, star, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, old_R
         buf[11, i] = ow
     sigma = consts[16]
     for j in range(n):
-        Rj = np.dot(star[j], R_a[j])
-        for r in range(3):
-            for c in range(3):
-                buf[12 + 3 * j + r, c] = Rj[r, c]
+        if fused:
+            for r in range(3):
+                for c in range(3):
+                    acc = 0.0
+                    for q in range(3):
+                        acc = _fma(star[j, r, q], R_a[j, q, c], acc)
+                    buf[12 + 3 * j + r, c] = acc
+        else:
+            Rj = np.dot(star[j], R_a[j])
+            for r in range(3):
+                for c in range(3):
+                    buf[12 + 3 * j + r, c] = Rj[r, c]
         for c in range(3):
             buf[12 + 3 * n + j, c] = (w_a[j, c] + consts[26 + 3 * j + c]) + sigma * zg[j, c]
+
+
+@functools.cache
+def seen_fused_matches(n: int, draws: int = 400) -> bool:
+    """:func:`seen_step` with ``fused`` gives the BLAS calls' bits for n agents on this machine:
+    the buffer and the navigation error on random readings (many magnitudes, signed zeros, inf
+    and NaN; fresh and aged solutions, with and without an acceleration); False without numba."""
+    k = fused_seen_step()
+    if k is None:
+        return False
+    rng = np.random.default_rng(20261228 + n)
+    for d in range(draws):
+        def rows(*shape):
+            x = rng.standard_normal(shape) * np.exp(rng.uniform(-6.0, 6.0, shape))
+            u = rng.random(shape)
+            x[u < 0.03], x[(u >= 0.03) & (u < 0.06)] = 0.0, -0.0
+            if d % 4 == 0:
+                x[(u >= 0.06) & (u < 0.07)], x[(u >= 0.07) & (u < 0.08)] = np.inf, np.nan
+            return x
+
+        e, consts = rng.standard_normal(12) * 1e-3, np.concatenate([rows(12), [0.9], rows(4), rows(9), rows(3 * n)])
+        args = (consts, rows(12) * 1e-3, rows(n, 3, 3), rows(n, 3), rows(3, 3), rows(3), rows(3), rows(3),
+                rows(n, 3, 3), rows(n, 3), None if d % 2 else rows(3), rows(3, 3), rows(3, 3) * 1e-3, d % 3 == 0,
+                0.1 * (d % 5))
+        outs = []
+        for fused in (True, False):
+            ee, buf = e.copy(), np.empty((12 + 4 * n, 3))
+            try:
+                k(ee, *args, buf, fused)
+            except ValueError:  # (a domain error: the same for both, nothing to compare)
+                outs.append((np.zeros(1),))
+                continue
+            outs.append((ee, buf))
+        for a, b in zip(*outs):
+            na, nb = np.isnan(a), np.isnan(b)
+            if not (np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64))):
+                return False
+    return True
 
 
 @kernel

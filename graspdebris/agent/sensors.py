@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..jit import compiled
-from .sensor_kernels import navigation_step, rate_noise, seen_step
+from .sensor_kernels import fused_seen_step, navigation_step, rate_noise, seen_fused_matches
 
 ARCSEC = math.pi / (180.0 * 3600.0)
 BLOCK = 250  # samples of each noise stream drawn from the generator at once (5 s at 50 Hz)
@@ -148,7 +148,9 @@ class Sensors:
         self._k_rate = None if self.ideal else compiled(rate_noise)
         self._zero3 = np.zeros(3)
         # navigation and attitude in one kernel (their products inside): its constants, packed
-        self._k_seen = None if self.ideal else compiled(seen_step)
+        # (its 3 x 3 products as fused multiply-adds where they give the BLAS calls' bits on this machine)
+        self._k_seen = None if self.ideal else fused_seen_step()
+        self._seen_fused = self._k_seen is not None and seen_fused_matches(self.n)
         self._consts = np.concatenate([self._nav_kick, [self.phi], self.nav_bias_p, [self.gyro_sigma],
                                        self.nav_bias_R.ravel(), self.gyro_bias.ravel()])
         self._seen_shape = (12 + 4 * self.n, 3)
@@ -264,10 +266,11 @@ class Sensors:
         z, zs, zg = self._next(_NAV), star.next(), gyro.next()  # (the Python path's order)
         try:
             if old is None:
-                k(self._nav_err, self._consts, z, zs, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, buf, buf, True, 0.0, buf)
+                k(self._nav_err, self._consts, z, zs, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, buf, buf, True, 0.0, buf,
+                  self._seen_fused)
             else:
                 k(self._nav_err, self._consts, z, zs, zg, R_d, p_d, v_d, w_d, R_a, w_a, accel, old[0], old[1], False,
-                  (m - 1) * self.dt, buf)
+                  (m - 1) * self.dt, buf, self._seen_fused)
         except ValueError:  # (navigation's, before attitude's draws: they are taken back)
             star._i -= 1
             gyro._i -= 1

@@ -195,13 +195,16 @@ def test_sensors_navigation_without_accel():
     assert made[0].rng.bit_generator.state == made[1].rng.bit_generator.state
 
 
+@pytest.mark.parametrize("fused", [True, False])
 @pytest.mark.parametrize("latency", [0.1, 0.0, 0.02])
-def test_seen_step_is_navigation_and_attitude(latency):
+def test_seen_step_is_navigation_and_attitude(latency, fused):
     """Sensors.navigation_attitude (sensor_kernels.seen_step, its products inside) against
     navigation then attitude on the Python path: the same six readings, kept solutions, error
     and generator state, over 2,000 ticks of random truths with NaN, inf and huge entries, with
     and without the measured acceleration, across the blocks' refills and a memory restore; an
-    infinite rotation vector of the error raises in both, the draws and state left the same."""
+    infinite rotation vector of the error raises in both, the draws and state left the same.
+    ``fused``: the products as fused multiply-adds (where seen_fused_matches finds them BLAS's here)
+    or BLAS calls."""
     from kernel_support import assert_same
 
     from rotation_support import random_rotations
@@ -211,6 +214,11 @@ def test_seen_step_is_navigation_and_attitude(latency):
     fast, slow = made
     slow._k_nav = slow._k_rate = slow._k_seen = None
     assert fast._k_seen is not None
+    from graspdebris.agent.sensor_kernels import seen_fused_matches
+
+    if fused and not seen_fused_matches(n):
+        pytest.skip("the fused multiply-adds are not this machine's BLAS bits")
+    fast._seen_fused = fused
     rng = np.random.default_rng(12)
     raised = 0
     for t in range(2000):
