@@ -326,3 +326,41 @@ def sensed_presence(force, sigma, z, axes, normals, row, threshold, out):
         for r in range(k):
             s = s + normals[r, c]
         out[c] = s / k > threshold
+
+
+@kernel
+def sensed_tick(dv_truth, has_dv, dv_err, force, rot, normals, row, linear, angular, consts, z_dv, z_f, z_a, z_w,
+                out, pads):
+    """:meth:`SensorSensing.observe`'s readings after the kinematics, in one pass, in the order
+    of the calls it replaces: where ``has_dv``, :func:`delta_v_step` (dv_truth (3,), dv_err (3,)
+    in place, z_dv) into out[0]; :func:`sensed_presence` (force (n, 3), the push axes rot[:, :, 2]
+    of rot (n, 3, 3), the ring ``normals`` (k, n) and its row, z_f) into pads (n,) bool;
+    :func:`biased_noise` (linear (3,), z_a) into out[1]; :func:`add_noise` (angular (3,), z_w)
+    into out[2]. consts: the accelerometers' mean bias (3) and sigma, tick_dt, the force noise,
+    the presence threshold, the angular acceleration's sigma."""
+    sigma, dt = consts[3], consts[4]
+    if has_dv:
+        if not (dv_truth[0] != 0.0 or dv_truth[1] != 0.0 or dv_truth[2] != 0.0):
+            for i in range(3):
+                dv_err[i] = 0.0
+        for i in range(3):
+            dv_err[i] = dv_err[i] + (consts[i] + sigma * z_dv[i]) * dt
+        for i in range(3):
+            out[0, i] = dv_truth[i] + dv_err[i]
+    fs, threshold = consts[5], consts[6]
+    k, n = normals.shape
+    for c in range(n):
+        s = 0.0
+        for d in range(3):
+            s += (force[c, d] + fs * z_f[c, d]) * rot[c, d, 2]
+        normals[row, c] = 0.0 + s
+    for c in range(n):
+        s = 0.0
+        for r in range(k):
+            s = s + normals[r, c]
+        pads[c] = s / k > threshold
+    for i in range(3):
+        out[1, i] = linear[i] + (consts[i] + sigma * z_a[i])
+    rs = consts[7]
+    for i in range(3):
+        out[2, i] = angular[i] + rs * z_w[i]

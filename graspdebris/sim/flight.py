@@ -224,9 +224,8 @@ def _hold(sim, stats: PhaseStats, ticks: int, flight: HoldFlight) -> None:
     apply = sim._apply
     # the loop's lookups once (a control tick is some 150 us of Python against MuJoCo's 130-250:
     # each attribute chain here is a few tenths of a microsecond, scripts/tick_parts.py)
-    kinematics, presence, seen_of, cw_of = stepper.kinematics, sim.contact_query.presence, sensing.kinematics, stepper.cw_debris
-    delta_v, in_contact = sensing.delta_v, sensing.pads_in_contact
-    accel_of, angular_of, begin_tick = sensing.debris_acceleration, sensing.debris_angular_acceleration, sensing.begin_tick
+    kinematics, presence, observe, cw_of = stepper.kinematics, sim.contact_query.presence, sensing.observe, stepper.cw_debris
+    begin_tick = sensing.begin_tick
     hold_command, attitude_torques = ctrl.hold_command, ctrl.attitude_torques
     max_thrust, thrusters, pos_ref, riders, attitude = sim.agents.max_thrust, sim.thrusters, flight.pos_ref, flight.riders, flight.attitude
     dv_start = flight.dv_start
@@ -237,18 +236,20 @@ def _hold(sim, stats: PhaseStats, ticks: int, flight: HoldFlight) -> None:
         begin_tick(now)
         truth = kinematics()
         dmin = presence(present_ext)
-        seen = seen_of(truth)
-        cw_debris = cw_of(seen)
+        # what the controller sees, in one call (sensing.observe: the kinematics, the dv where a burn
+        # asks for it, the pads pressed, the debris' accelerations; the draws in that order)
         if accel is None:
-            a_w = zero3
+            dv = None
         elif dv_start is None:
-            a_w = accel(tp, delta_v((imp - imp0) * dv_per_imp))
+            dv = (imp - imp0) * dv_per_imp
         else:
-            a_w = accel(tp, delta_v(dv_start + (imp - imp0) * dv_per_imp))
+            dv = dv_start + (imp - imp0) * dv_per_imp
+        seen, dv, pressed, lin_seen, ang_seen = observe(truth, dv, present, stepper.pad_force, stepper.debris_accel,
+                                                        stepper.debris_angular_accel)
+        cw_debris = cw_of(seen)
+        a_w = zero3 if accel is None else accel(tp, dv)
         fm = f_min(tp) if f_min_of_t else f_min
-        thrust, ok = hold_command(seen, a_w, fm, R_ref, pos_ref, observer,
-                                  in_contact(present, stepper.pad_force, truth.agent_rotation[:, :, 2]),
-                                  cw_debris, accel_of(stepper.debris_accel), angular_of(stepper.debris_angular_accel),
+        thrust, ok = hold_command(seen, a_w, fm, R_ref, pos_ref, observer, pressed, cw_debris, lin_seen, ang_seen,
                                   None if attitude is None else attitude(seen, tp), riders)
         thrust, clipped, t_norm = saturate_norm(thrust, max_thrust)
         torque = attitude_torques(seen, thrust, holding=True, all_touched=all_touched)

@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from ..agent.sensor_kernels import add_noise, biased_noise, delta_v_step, presence, sensed_presence
+from ..agent.sensor_kernels import add_noise, biased_noise, delta_v_step, presence, sensed_presence, sensed_tick
 from ..agent.sensors import SensingParams, Sensors, small_rotation
 from ..jit import compiled
 from .burns import SettleNoise
@@ -63,6 +63,12 @@ class SensorSensing(Sensing):
         self._k_noise, self._k_biased, self._k_dv, self._k_presence = k
         self._k_pads = None if self.sensors.ideal else compiled(sensed_presence)  # (the two passes and einsum in one)
         self._keys = (("force", (self.n, 3)), ("accel_mean", (3,)), ("angular", (3,)))  # (Sensors.normals')
+        # observe's readings after the kinematics in one kernel: its constants, packed
+        self._k_tick = None if self.sensors.ideal else compiled(sensed_tick)
+        s = self.sensors
+        self._tick_consts = np.array([*s.accel_mean_bias.tolist(), s.accel_mean_sigma, self.tick_dt, params.force_noise,
+                                      0.0, self.rate_sigma])
+        self._agents_shape, self._rot_shape, self._zero3 = (self.n, 3), (self.n, 3, 3), np.zeros(3)
         self._dv_err = self._dv_zero()  # the dv's accumulated accelerometer error (floats)
         self._accel = None  # the last measured debris acceleration (propagates the navigation's latency)
         # pad presence: the mean of the last k sensed normal forces against PRESENCE_Z of its sigmas
@@ -70,6 +76,7 @@ class SensorSensing(Sensing):
         self.presence_threshold = max(PRESENCE_Z * params.force_noise / math.sqrt(self.presence_ticks), PRESENCE_MIN)
         self._normals = np.zeros((self.presence_ticks, self.n))  # ring of the last k readings (N)
         self._normal_i = 0
+        self._tick_consts[6] = self.presence_threshold
 
     def _dv_zero(self):
         return [0.0, 0.0, 0.0] if self._k_dv is None else np.zeros(3)
@@ -122,6 +129,29 @@ class SensorSensing(Sensing):
         self._normal_i = (self._normal_i + 1) % self.presence_ticks
         # (np.mean's numbers without its wrapper: the rows' sum, in order, over their count)
         return np.add.reduce(self._normals, axis=0) / self.presence_ticks > self.presence_threshold
+
+    def observe(self, truth: Kinematics, dv_truth: np.ndarray | None, present: np.ndarray, pad_force: np.ndarray,
+                linear_world: np.ndarray, angular_body: np.ndarray) -> tuple:
+        """Sensing.observe; compiled, the readings after the kinematics in one kernel
+        (sensor_kernels.sensed_tick: the same draws in the same order, the same floats), where the
+        compiled paths of the calls it replaces would be taken; the dv, the acceleration and the
+        angular acceleration rows of one fresh buffer."""
+        k, rot = self._k_tick, truth.agent_rotation
+        if k is None or type(pad_force) is not np.ndarray or pad_force.shape != self._agents_shape \
+                or type(rot) is not np.ndarray or rot.shape != self._rot_shape or type(angular_body) is not np.ndarray \
+                or angular_body.shape != (3,):
+            return super().observe(truth, dv_truth, present, pad_force, linear_world, angular_body)
+        seen = self.kinematics(truth)
+        sample, keys = self.sensors.sample, self._keys
+        has_dv = dv_truth is not None
+        z_dv = sample(keys[1]) if has_dv else self._zero3  # (the draws in the calls' order)
+        z_f, z_a, z_w = sample(keys[0]), sample(keys[1]), sample(keys[2])
+        out, pads = np.empty((3, 3)), np.empty(self.n, bool)
+        k(dv_truth if has_dv else self._zero3, has_dv, self._dv_err, pad_force, rot, self._normals, self._normal_i,
+          linear_world, angular_body, self._tick_consts, z_dv, z_f, z_a, z_w, out, pads)
+        self._normal_i = (self._normal_i + 1) % self.presence_ticks
+        self._accel = out[1]
+        return seen, (out[0] if has_dv else None), pads, out[1], out[2]
 
     def kinematics(self, truth: Kinematics) -> Kinematics:
         s = self.sensors

@@ -60,6 +60,17 @@ class Sensing:
         agents' push axes (the pads' sensor normals), for a model that senses the force instead."""
         return truth
 
+    def observe(self, truth: Kinematics, dv_truth: np.ndarray | None, present: np.ndarray, pad_force: np.ndarray,
+                linear_world: np.ndarray, angular_body: np.ndarray) -> tuple:
+        """A held tick's readings in the order the hold reads them (sim/flight.py): (:meth:`kinematics`
+        (truth), :meth:`delta_v` (dv_truth) or None where dv_truth is None, :meth:`pads_in_contact`
+        (present, pad_force, the truth's push axes: its agents' +z), :meth:`debris_acceleration`
+        (linear_world), :meth:`debris_angular_acceleration` (angular_body))."""
+        seen = self.kinematics(truth)
+        dv = None if dv_truth is None else self.delta_v(dv_truth)
+        pads = self.pads_in_contact(present, pad_force, truth.agent_rotation[:, :, 2])
+        return seen, dv, pads, self.debris_acceleration(linear_world), self.debris_angular_acceleration(angular_body)
+
     def settle_noise(self):
         """What the sensing noise alone makes a held burn's rotation and slip wander
         (:class:`~graspdebris.sim.burns.SettleNoise`); None: nothing (the truth is seen)."""

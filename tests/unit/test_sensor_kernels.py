@@ -129,7 +129,8 @@ def test_presence_kernel():
 
 
 def python_path(s: SensorSensing) -> SensorSensing:
-    for obj, names in ((s, ("_k_noise", "_k_biased", "_k_dv", "_k_presence", "_k_pads")), (s.sensors, ("_k_nav", "_k_rate", "_k_seen"))):
+    for obj, names in ((s, ("_k_noise", "_k_biased", "_k_dv", "_k_presence", "_k_pads", "_k_tick")),
+                       (s.sensors, ("_k_nav", "_k_rate", "_k_seen"))):
         for name in names:
             setattr(obj, name, None)
     s._dv_err = [0.0, 0.0, 0.0]
@@ -283,3 +284,50 @@ def test_sensed_presence_is_noise_einsum_and_presence():
         ref = ring.copy()
         ref[row] = np.einsum("nd,nd->n", force + sigma * z, axes)
         assert same(got, ref) and np.array_equal(out, np.add.reduce(ref, axis=0) / m > threshold), t
+
+
+@pytest.mark.parametrize("latency", [0.1, 0.0])
+def test_observe_is_the_hold_loops_calls(latency):
+    """SensorSensing.observe (sensor_kernels.sensed_tick after the kinematics) against
+    Sensing.observe's calls one by one, compiled and on the Python path: the same readings (dv
+    or None), kept state (dv error, presence ring and row, last acceleration) and generator
+    state, over 1,300 ticks (the blocks' refills, a memory restore, a reset) of random truths
+    with NaN, inf, signed zeros and huge entries, the dv asked for or not, phases starting."""
+    from graspdebris.sim.sensing import Sensing
+
+    n, dt = 4, 0.02
+    params = SensingParams(nav_latency=latency)
+    made = [SensorSensing(params, n, dt, 0.3, 5.0, np.random.default_rng(17), 0.1) for _ in range(3)]
+    fast, calls, slow = made[0], made[1], python_path(made[2])
+    assert fast._k_tick is not None
+    rng = np.random.default_rng(13)
+    for t in range(1300):
+        if t == 600:
+            saved = [s.memory() for s in made]
+        if t == 900:
+            for s, m in zip(made, saved):
+                s.restore_memory(m)
+        if t == 1100:
+            for s in made:
+                s.reset()
+        bad = 0.03 if t % 3 == 0 else 0.0
+        R = np.linalg.qr(rng.normal(size=(n + 1, 3, 3)))[0]
+        truth = SimpleNamespace(debris_rotation=R[0], debris_position=rng.normal(size=3),
+                                debris_velocity=rng.normal(0, 0.01, 3), debris_rate=rng.normal(0, 0.01, 3),
+                                agent_rotation=R[1:], agent_rate=rng.normal(0, 0.01, (n, 3)),
+                                agent_position=rng.normal(size=(n, 3)), agent_velocity=rng.normal(size=(n, 3)),
+                                pad_body=None, pad_velocity=None)
+        dv = None if t % 7 == 3 else np.zeros(3) if t % 50 == 0 else spiky(rng, 3, 0.01, bad)
+        force = spiky(rng, (n, 3), 0.5, bad)
+        lin, ang = spiky(rng, 3, 1e-3, bad), spiky(rng, 3, 1e-3, bad)
+        got = []
+        for s, f in ((fast, SensorSensing.observe), (calls, Sensing.observe), (slow, SensorSensing.observe)):
+            seen, d, pads, a, w = f(s, truth, None if dv is None else dv.copy(), np.zeros(n, bool), force, lin, ang)
+            got.append([seen.debris_rotation, seen.debris_position, seen.debris_velocity, seen.debris_rate,
+                        seen.agent_rotation, seen.agent_rate, np.zeros(0) if d is None else d, pads, a, w,
+                        np.asarray(s._dv_err, float), s._normals, np.array([s._normal_i]), s._accel])
+        for other in got[1:]:
+            for i, (a, b) in enumerate(zip(got[0], other)):
+                assert same(a, b), (t, i)
+    for s in made[1:]:
+        assert fast.sensors.rng.bit_generator.state == s.sensors.rng.bit_generator.state
