@@ -29,6 +29,7 @@ ARCSEC = math.pi / (180.0 * 3600.0)
 BLOCK = 250  # samples of each noise stream drawn from the generator at once (5 s at 50 Hz)
 _NAV = ("nav", (12,))  # the navigation's noise stream (Sensors.normals' key)
 _ACCEL_MEAN = ("accel_mean", (3,))  # the accelerometers' mean's
+_F64 = np.dtype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -154,6 +155,7 @@ class Sensors:
         self._consts = np.concatenate([self._nav_kick, [self.phi], self.nav_bias_p, [self.gyro_sigma],
                                        self.nav_bias_R.ravel(), self.gyro_bias.ravel()])
         self._seen_shape = (12 + 4 * self.n, 3)
+        self._rates_shape = self.gyro_bias.shape
         self._seen_cuts = (12 + 3 * self.n, (self.n, 3, 3))
 
     def memory(self) -> tuple:
@@ -248,8 +250,9 @@ class Sensors:
         the same floats and products, where the rotations are contiguous float arrays; the
         readings views of one fresh buffer, the kept solution too)."""
         k = self._k_seen
+        # (dtype identity, not equality: numpy's own float64 dtype; any other takes the two calls, the same bits)
         if k is None or type(R_d) is not np.ndarray or type(R_a) is not np.ndarray or type(w_a) is not np.ndarray \
-                or w_a.shape != self.gyro_bias.shape or R_a.dtype != np.float64 or R_d.dtype != np.float64 \
+                or w_a.shape != self._rates_shape or R_a.dtype is not _F64 or R_d.dtype is not _F64 \
                 or not (R_d.flags.c_contiguous and R_a.flags.c_contiguous):
             return self.navigation(R_d, p_d, v_d, w_d, accel) + self.attitude(R_a, w_a)
         star, gyro = self._star, self._streams.get(self._gyro_key)
