@@ -17,6 +17,12 @@ stream does not change); ``einsum`` stays with the caller, in numpy, and so do m
   products in one pass (the products on contiguous operands: numpy's BLAS calls, the same bits);
 * :func:`presence`: the pads' mean sensed normal force over the last k readings against the
   threshold (:meth:`SensorSensing.pads_in_contact`).
+* :func:`sensed_tick`: :meth:`SensorSensing.observe`'s readings after the kinematics (the dv, the
+  pads' presence, the debris' accelerations) in one pass.
+
+:func:`seen_step`'s 3 x 3 products are BLAS calls or, where :func:`seen_fused_matches` finds it
+gives their bits on the machine, OpenBLAS's own arithmetic (fused multiply-adds over k from 0.0,
+as agent/actuator_kernels.py's; :func:`fused_seen_step` gives the kernel).
 """
 
 from __future__ import annotations

@@ -5,7 +5,9 @@ Each kernel is the Python path's per-float loop of :mod:`graspdebris.sim.kinemat
 no ``fromiter``): the same operations in the same order, so the same bits
 (tests/unit/test_kinematics_kernels.py). truth_block leaves the matrix products (the world rates,
 ``rel @ skew.T``, ``rel @ R_d``) to numpy; :func:`truth_read`, the whole read, makes them inside on
-contiguous operands (numba calls the BLAS routines numpy does: graspdebris/jit.py).
+contiguous operands (numba calls the BLAS routines numpy does: graspdebris/jit.py), or where
+:func:`truth_fused_matches` finds it gives their bits on the machine as OpenBLAS's own arithmetic
+(fused multiply-adds; :func:`fused_truth_read` gives the kernel).
 """
 
 from __future__ import annotations
