@@ -88,6 +88,16 @@ def test_servicer_touches_down_and_squeezes_on_its_force_sensors(cube, monkeypat
         return out
 
     monkeypatch.setattr(SensorSensing, "pads_in_contact", spy)
+    orig_observe = SensorSensing.observe
+
+    def observe_spy(self, truth, dv, present, pad_force, linear, angular):  # the hold's reads (sensing.observe)
+        n0 = len(calls)
+        out = orig_observe(self, truth, dv, present, pad_force, linear, angular)
+        if len(calls) == n0:  # (its compiled path: pads_in_contact's pass inside its kernel)
+            calls.append((present.copy(), pad_force.copy(), out[2].copy()))
+        return out
+
+    monkeypatch.setattr(SensorSensing, "observe", observe_spy)
     ticks = []
     advance = Stepper.advance
 
