@@ -201,11 +201,20 @@ def thrust_norms(T, lim):
 
 
 _norms: list = []  # [thrust_norms compiled, or None], once asked
+# [(T, tmax, norm, clipped)] or [None]: a thrust whose test a compiled caller made as thrust_norms does
+# and found nothing past tmax x (1 + 1e-9) (sim/hold_kernels.py's tick); taken once, by that T itself
+given_norms: list = [None]
 
 
 def compiled_saturate_norm(T: np.ndarray, tmax: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`graspdebris.sim.control.saturate_norm` (its Python path where a thrust is clipped,
-    or without the kernel), the usual case's norms and test compiled: T itself, nothing clipped."""
+    or without the kernel), the usual case's norms and test compiled: T itself, nothing clipped
+    (the norms ``given_norms`` holds for this very T and limit, else the kernel's)."""
+    g = given_norms[0]
+    if g is not None:
+        given_norms[0] = None
+        if g[0] is T and g[1] == tmax:
+            return T, g[3], g[2]
     if not _norms:
         _norms.append(compiled(thrust_norms))
     k = _norms[0]

@@ -15,8 +15,8 @@ import numpy as np
 from ..agent.approach import APPROACH_GAP, path_time
 from .control import (Allocator, Gains, agent_torques, cross, debris_torque_cmd, hold_force, smooth_path,
                       vee_error)
-from .control_kernels import control_kernels
-from .hold_kernels import HoldTick
+from .control_kernels import control_kernels, given_norms
+from .hold_tick import HoldTick
 from .reaction_torques import agent_torques_with_reaction
 from .riding import rider_accel
 from .limited import AUTHORITY_USE, PUSH_RESERVE, WrenchLimit, limited_debris_torque, limited_gains
@@ -103,7 +103,8 @@ class FormationController:
         self._limited: tuple = ((None, None), 0.0, 0.0, 0.0, 0.0, None)
         self._sides: tuple = ()  # the compiled path's: _limited's WrenchLimit sides as arrays, has_reserve
         self._kernels = control_kernels()  # (sim/control_kernels.py) None: the Python path
-        self._fused = HoldTick.make(n, agents.mass, self.debris_mass, self.debris_inertia, gains, self.observer_gain)
+        self._fused = HoldTick.make(n, agents.mass, self.debris_mass, self.debris_inertia, gains, self.observer_gain,
+                                     agents.max_thrust)
         self.track_normals(np.full(n, np.inf))
         self.reset()
 
@@ -211,13 +212,18 @@ class FormationController:
         """
         fz, st = self._fused if self._kernels is not None else None, 1
         if fz is not None and tau_b is None and not (observer or riders or self._track_normals):  # (one call)
-            st, thrust, f_w, o2 = fz(kin, a_w, f_min, R_ref, pos_ref, present, cw_debris, accel_world, self.residual_accel,
-                                     self.force_accel, self.grasp, self.allocator, self._limited, self._sides)
-            if st == 0:  # (sim/hold_kernels.py: this path's floats, the allocator's fast path taken)
-                self.force_accel, self.last_force, self.stack_accel, self.rider_accel = o2[0], f_w, o2[1], 0.0
+            st, thrust, W, norm, clipped = fz(kin, a_w, f_min, R_ref, pos_ref, present, cw_debris, accel_world,
+                                              self.residual_accel, self.force_accel, self.grasp, self.allocator,
+                                              self._limited, self._sides)
+            if st == 0 or st == 3:  # (sim/hold_kernels.py: this path's floats, the allocator's fast path taken)
+                n = len(thrust)
+                self.force_accel, self.last_force, self.stack_accel, self.rider_accel = W[n], W[:n], W[n + 1], 0.0
+                if st == 0:  # no thrust past the limit: saturate_norm's answer known (control_kernels.given_norms)
+                    given_norms[0] = (thrust, fz.max_thrust, norm, clipped)
                 return thrust, True
         if st == 2:  # the same wrench, the allocator's fast path failed: its LP
-            f_b, ok = self.allocator.resolve(o2[0], o2[1], f_min, o2[2])
+            n = len(thrust)
+            f_b, ok = self.allocator.resolve(W[n], W[n + 1], f_min, W[n + 2])
         else:
             f_b, ok, tau_b = self._hold_allocate(kin, a_w, f_min, R_ref, pos_ref, observer, cw_debris, accel_world,
                                                  angular_accel_body, tau_b)

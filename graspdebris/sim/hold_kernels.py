@@ -5,7 +5,8 @@ thruster tests, the forces, the residual filter, the force sums, the hold law an
 where the controller's compiled path would take them, with the usual inputs: no observer, no
 riders, no given torque, no peak normal tracking, every pad present.
 
-``hold_tick`` answers 0 (done: the thrust, the forces and the two accelerations written), 1 (some
+``hold_tick`` answers 0 (done: the thrust, the forces and the two accelerations written, and the
+thrust's norms as control.saturate_norm tests them: none past the limit; 3: the same, some past it), 1 (some
 test the compiled kernels' path answers in Python fails: an authority to solve again, a pad off;
 nothing written, the caller takes its usual path) or 2 (the allocator's fast path fails: the
 wrench, its torque and the body acceleration written for the LP's re-solve; nothing else).
@@ -13,8 +14,12 @@ The same operations in the same order as sim/control_kernels.py's and agent/allo
 kernels and the numpy products between them: each product is numba's ``@`` on the operands numpy
 sees (contiguous, or the transpose of a contiguous matrix, as numpy's; the same OpenBLAS routine,
 tests/unit/test_hold_kernels.py checks it against the Python path on random draws).
+ Where B[2] is 1 (sim/hold_tick.py's check on the machine finds it gives the
+BLAS calls' bits) the 3 x 3 products are written out as OpenBLAS's own arithmetic (gemm: fused
+multiply-adds over k from 0.0; gemv on a C-contiguous 3 x 3 matrix's columns: plain sums from 0.0),
+no BLAS call each.
 
-:class:`HoldTick` keeps the constants packed in one float array B (:func:`layout`: ``c``, the
+:class:`~graspdebris.sim.hold_tick.HoldTick` keeps the constants packed in one float array B (:func:`layout`: ``c``, the
 controller's gains, the authority's reuse data and sides, the allocator's tests; the vee map, the
 debris inertia, the fit maps; K, ``L`` the last LP solution and vz), each segment rewritten when
 the controller's authority or the allocator's last solution changes: one argument for what were
@@ -29,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..jit import compiled, kernel
+from ..jit import compiled, enabled, kernel
 from .limited import AUTHORITY_USE, PUSH_RESERVE
 
 _EPS = np.zeros((3, 3, 3))
@@ -39,14 +44,41 @@ VEE9_T = np.ascontiguousarray((0.5 * _EPS.transpose(0, 2, 1)).reshape(3, 9).T)  
 C_FIXED = 72  # c's entries before the allocator's contact directions and normal limits
 
 
+def _fma(a, b, c):  # pragma: no cover (replaced by numba's fused multiply-add: fused_hold_tick)
+    raise RuntimeError("a compiled kernel's fused multiply-add")
+
+
+_FMA_STAND_IN = _fma
+
+
+def fused_hold_tick():
+    """The compiled ``hold_tick`` with this module's ``_fma`` numba's fused multiply-add (llvm.fma:
+    a * b + c rounded once), or None (no numba, GRASPDEBRIS_NO_JIT)."""
+    if not enabled():
+        return None
+    if _fma is _FMA_STAND_IN:  # (made once)
+        from numba import types
+        from numba.extending import intrinsic
+
+        @intrinsic
+        def fma(typingctx, a, b, c):
+            sig = types.float64(types.float64, types.float64, types.float64)
+            return sig, lambda context, builder, signature, args: builder.fma(*args)
+
+        globals()["_fma"] = fma
+    return compiled(hold_tick)
+
+
 @kernel(error_model="numpy")
 def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_world, cw_debris, pad_b, vrel_w,
-              hold_b, nrm_b, present, r, force_accel, B, thrust, f_w, o2):
-    """One hold tick (module docstring); B the packed constants as :func:`layout` lays them out."""
+              hold_b, nrm_b, present, r, force_accel, B, thrust, W, norm, clipped):
+    """One hold tick (module docstring); B the packed constants as :func:`layout` lays them out; W
+    (n + 3, 3) the forces (world) and o2; norm (n,), clipped (n,) control.saturate_norm's test."""
     for i in range(present.shape[0]):
         if not present[i]:
             return 1
     n = pad_b.shape[0]
+    f_w, o2 = W[:n], W[n:n + 3]
     nb = int(B[0])  # basis rows (layout's offsets, each segment from a multiple of 8 entries)
     oc = 8
     ov = oc + (72 + 4 * n + 7) // 8 * 8
@@ -63,7 +95,28 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
     Z, Za = B[oZ:oZ + 3 * n * n].reshape(n, 3 * n), B[oZa:oZa + 3 * n].reshape(n, 3)
     Sf, Sa = B[oSf:oSf + 18 * n * n].reshape(6 * n, 3 * n), B[oSa:oSa + 18 * n].reshape(6 * n, 3)
     K = B[oK:oK + 27 * n].reshape(3 * n, 9)
-    a_b = a_w @ R_d
+    own = B[2] != 0.0  # the 3x3 products as OpenBLAS's own arithmetic (hold_fused.py's check), not its calls
+
+    def vm(x, A):  # x @ A, A (3, 3) C-contiguous (or the transpose's A.T @ x): gemv's sums from 0.0
+        y = np.empty(3)
+        for j in range(3):
+            s = 0.0
+            for q in range(3):
+                s = s + x[q] * A[q, j]
+            y[j] = s
+        return y
+
+    def mt(A, R):  # A @ R.T, A (m, 3), R (3, 3) C-contiguous: gemm's fused multiply-adds over q from 0.0
+        Y = np.empty((A.shape[0], 3))
+        for i in range(A.shape[0]):
+            for j in range(3):
+                s = 0.0
+                for q in range(3):
+                    s = _fma(A[i, q], R[j, q], s)
+                Y[i, j] = s
+        return Y
+
+    a_b = vm(a_w, R_d) if own else a_w @ R_d
     M, m_a, reserve = c[0], c[1], c[2]
     Ma, ma, rs = np.empty(3), np.empty(3), np.empty(3)  # (control_kernels.hold_pushes)
     rM = reserve * M
@@ -94,16 +147,16 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
         Fw = np.empty(3)
         for k in range(3):
             Fw[k] = M * a_w[k] - M * (kp * (p_d[k] - pos_ref[k]) + kd * v_d[k])
-        F_b = Fw @ R_d
+        F_b = vm(Fw, R_d) if own else Fw @ R_d
     else:
         F_b = Ma
     # limited.limited_debris_torque: inertia @ (R_d.T @ (kp e - kd w_d)), e = (R_ref @ R_d.T).ravel() @ vee
-    E = R_ref @ R_d.T
+    E = mt(R_ref, R_d) if own else R_ref @ R_d.T
     e = E.ravel() @ vee
     x = np.empty(3)
     for k in range(3):
         x[k] = c[4] * e[k] - c[5] * w_d[k]
-    tau_b = inertia @ (R_d.T @ x)
+    tau_b = inertia @ (vm(x, R_d) if own else R_d.T @ x)
     # control_kernels.wrench_limited (sides at c[48:72], has_reserve c[8], AUTHORITY_USE c[3])
     use = c[3]
     v = np.empty(6)
@@ -203,7 +256,7 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
             o2[2, k] = a_b[k]
         return 2
     # the forces in the world frame; control_kernels.hold_after (no observer), _hold_sum's products, hold_sum
-    fw = f @ R_d.T
+    fw = mt(f, R_d) if own else f @ R_d.T
     alpha = c[9]
     r0, r1, r2 = r[0], r[1], r[2]
     r[0] = r0 + alpha * (accel_world[0] - cw_debris[0] - force_accel[0] - r0)
@@ -224,19 +277,27 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
         tan[i, 0] = e0 - dn * m0
         tan[i, 1] = e1 - dn * m1
         tan[i, 2] = e2 - dn * m2
-    e_t = tan @ R_d.T
+    e_t = mt(tan, R_d) if own else tan @ R_d.T
     kph, kdh = c[10], c[11]
     for i in range(n):
         for k in range(3):
             f_w[i, k] = fw[i, k]
             fh = kph * e_t[i, k] - kdh * vrel_w[i, k]
             thrust[i, k] = (fw[i, k] + m_a * o2[1, k]) + fh
-    return 0
+    lim, some = B[3], False  # (control_kernels.thrust_norms at B[3] = max thrust x (1 + 1e-9))
+    for i in range(n):
+        x0, x1, x2 = thrust[i, 0], thrust[i, 1], thrust[i, 2]
+        v = np.sqrt(((0.0 + x0 * x0) + x1 * x1) + x2 * x2)
+        norm[i] = v
+        clipped[i] = v > lim
+        some = some or v > lim
+    return 3 if some else 0
 
 
 def layout(n: int, k: int) -> tuple[int, ...]:
     """B's offsets for n agents and k basis rows: (c, vee, inertia, Z, Za, Sf, Sa, K, L, vz, size); B[0] = k,
-    B[1] = 1 where vz's transpose is stored (vz F-contiguous), 0 where vz is."""
+    B[1] = 1 where vz's transpose is stored (vz F-contiguous), 0 where vz is; B[2] = 1: the 3 x 3 products
+    written out (module docstring); B[3] the thrust limit of the norms' test (max thrust x (1 + 1e-9))."""
     def pad(x):
         return (x + 7) // 8 * 8
     oc = 8
@@ -250,99 +311,3 @@ def layout(n: int, k: int) -> tuple[int, ...]:
     oL = oK + pad(27 * n)
     ovz = oL + pad(10 + 3 * n + k)
     return oc, ov, oi, oZ, oZa, oSf, oSa, oK, oL, ovz, ovz + 9 * k
-
-
-class HoldTick:
-    """The controller's compiled hold tick: ``hold_tick`` with its packed constants (None from
-    :meth:`make` where numba is not in use). Called with the tick's inputs and the controller's
-    state; -> (status, thrust (n, 3), forces (n, 3) world, o2 (3, 3)) as ``hold_tick`` answers."""
-
-    def __init__(self, k, n: int, mass: float, debris_mass: float, inertia: np.ndarray, gains, alpha: float):
-        self._k, self.n = k, n
-        self._head = [float(debris_mass), float(mass), PUSH_RESERVE, AUTHORITY_USE]
-        self._tail = [alpha, mass * gains.kp_hold, mass * gains.kd_hold]
-        self._inertia = np.ascontiguousarray(inertia, float)
-        self._key: tuple = (None, None, None, None)  # (L, limited, authority entries) B was made for
-        self._B = self._maps = self._pk = None  # the packed constants (layout), for the allocator's maps and pack
-        self._all = np.ones(n, bool)
-
-    @classmethod
-    def make(cls, n: int, mass: float, debris_mass: float, inertia: np.ndarray, gains, alpha: float) -> "HoldTick | None":
-        k = compiled(hold_tick)  # (one agent: numpy's products of its 1-row matrices are not taken in a kernel)
-        if k is None or n < 2:
-            return None
-        from numba.core.errors import TypingError
-
-        out = cls(k, n, mass, debris_mass, inertia, gains, alpha)
-        out._typing_error = TypingError
-        return out
-
-    def _pack(self, pk: tuple, limited: tuple, sides: tuple) -> np.ndarray:
-        """c: the controller's (debris mass, agent mass, PUSH_RESERVE, AUTHORITY_USE, the limited
-        gains kp, kd attitude, kp, kd position, has_reserve, alpha, m kp_hold, m kd_hold), the
-        authority's reuse (its squared distance, then per slot: in use, f_min, forces), whether no
-        reserve is in use, the allocator's (reuse and basis tolerances, cone, thruster limits,
-        agent mass, wrench weights, pz), the wrench limit's sides (4 x 6), the contact directions
-        (3n) and normal limits (n)."""
-        (auth, res), kp_a, kd_a, kp_p, kd_p = limited[:5]
-        ac = pk[8]
-        assert len(ac) == 19 + 4 * self.n and len(pk[5]) == 6  # (allocator.fused_pack's layout; six pairs an agent)
-        slots = []
-        for at, obj in ((pk[9], auth), (pk[10], res)):
-            if at is None or at[3] is not obj:
-                slots += [0.0] * 8
-            else:
-                slots += [1.0, float(at[2]), *at[4]]
-        return np.concatenate((self._head, [kp_a, kd_a, kp_p, kd_p, 1.0 if sides[1] else 0.0], self._tail, ac[:1], slots,
-                               [1.0 if res is None else 0.0], ac[1:19], sides[0].ravel(), ac[19:]))
-
-    def _build(self, pk: tuple, limited: tuple, sides: tuple) -> None:
-        """B for the allocator's pack pk and the controller's authority (limited, sides): the
-        constant maps once (again where the basis rows change in number), c, then the last LP's."""
-        n, (L, K, vz) = self.n, pk[:3]
-        k = vz.shape[1]
-        oc, ov, oi, oZ, oZa, oSf, oSa, oK, oL, ovz, size = layout(n, k)
-        B, (L0, lim0, at0, at1) = self._B, self._key
-        fresh = B is None or int(B[0]) != k or pk[3] is not self._maps
-        if fresh:
-            buf = np.zeros(size + 8)  # from a 64-byte boundary
-            start = (-buf.ctypes.data // 8) % 8
-            B = buf[start:start + size]
-            B[0] = k
-            B[ov:ov + 27], B[oi:oi + 9] = VEE9_T.ravel(), self._inertia.ravel()
-            Sf, Sa, _, Z, Za = pk[3:8]
-            B[oZ:oZ + Z.size], B[oZa:oZa + Za.size] = Z.ravel(), Za.ravel()
-            B[oSf:oSf + Sf.size], B[oSa:oSa + Sa.size] = Sf.ravel(), Sa.ravel()
-            self._B, self._maps = B, pk[3]
-        if fresh or limited is not lim0 or pk[9] is not at0 or pk[10] is not at1:
-            c = self._pack(pk, limited, sides)
-            B[oc:oc + len(c)] = c
-        if fresh or L is not L0:
-            B[oK:oK + K.size], B[oL:oL + L.size] = K.ravel(), L
-            f_order = not vz.flags.c_contiguous
-            B[1] = 1.0 if f_order else 0.0
-            B[ovz:ovz + vz.size] = vz.T.ravel() if f_order else vz.ravel()
-        self._key = (L, limited, pk[9], pk[10])
-        self._pk = pk
-
-    def __call__(self, kin, a_w, f_min, R_ref, pos_ref, present, cw_debris, accel_world, r, force_accel, grasp,
-                 allocator, limited, sides) -> tuple:
-        fp = getattr(allocator, "fused_pack", None)  # (FormationAllocator's; None: another allocator)
-        pk = None if fp is None else fp()
-        if pk is None or limited[5] is None:
-            return 1, None, None, None
-        if pk is not self._pk or limited is not self._key[1]:
-            self._build(pk, limited, sides)
-        R_d, n = kin.debris_rotation, self.n
-        thrust, f_w, o2 = np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3))
-        p_d = kin.debris_position
-        try:
-            if not (R_d.flags.c_contiguous and R_ref.flags.c_contiguous and a_w.flags.c_contiguous):
-                return 1, None, None, None  # (the products' operands as numpy has them: contiguous ones only)
-            st = self._k(R_d, kin.debris_rate, p_d, kin.debris_velocity, a_w, R_ref,
-                         p_d if pos_ref is None else np.asarray(pos_ref, float), pos_ref is not None, f_min, accel_world,
-                         cw_debris, kin.pad_body, kin.pad_velocity, grasp.hold_b, grasp.normal_b,
-                         self._all if present is None else present, r, force_accel, self._B, thrust, f_w, o2)
-        except (AttributeError, self._typing_error):  # a list, integers: the usual path (nothing written)
-            return 1, None, None, None
-        return st, thrust, f_w, o2

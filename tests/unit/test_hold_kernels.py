@@ -14,6 +14,7 @@ from graspdebris.agent.capability import stack_burn
 from graspdebris.agent.model import AgentModel
 from graspdebris.jit import compiled
 from graspdebris.sim import control, hold_kernels
+from graspdebris.sim.hold_tick import hold_fused_matches
 from graspdebris.sim.control import Gains
 from graspdebris.sim.controller import AgentParams, FormationController, GraspPoints
 
@@ -63,12 +64,15 @@ def test_hold_command_fused_bit_for_bit(case):
     seen = []
     fz = ctl[0]._fused
 
-    def spy(*a):
-        got = fz(*a)
-        seen.append(got[0])
-        return got
+    class Spy:
+        max_thrust = fz.max_thrust
 
-    ctl[0]._fused = spy
+        def __call__(self, *a):
+            got = fz(*a)
+            seen.append(got[0])
+            return got
+
+    ctl[0]._fused = Spy()
     R0 = random_rotations(rng, 1)[0]
     pos_ref = rng.standard_normal(3) * 0.01 if case == 2 else None
     for tick in range(160):
@@ -138,12 +142,13 @@ def test_hold_tick_against_its_python_function():
         B = B0.copy()  # (its c and last-LP segments spoilt)
         B[oc:oc + 88], B[oL:oL + 22] = _spoil(rng, B0[oc:oc + 88], bad / 10), _spoil(rng, B0[oL:oL + 22], bad / 10)
         outs = []
-        for f in (k, py):
-            r_i, o = r.copy(), [np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((3, 3))]
+        for f, own in ((k, 1.0 if hold_fused_matches(4) else 0.0), (py, 0.0)):  # (written-out products: compiled only)
+            B[2] = own
+            r_i, o = r.copy(), [np.zeros((4, 3)), np.zeros((7, 3)), np.zeros(4), np.zeros(4, bool)]
             st = f(*ins, r_i, fa, B, *o)
             outs.append((st, r_i, *o))
         assert outs[0][0] == outs[1][0]
-        answers[int(outs[0][0])] += 1
+        answers[int(outs[0][0]) % 3] += 1  # (3: 0 with a thrust past the limit)
         for a, b in zip(outs[0][1:], outs[1][1:]):
             assert_same(a, b, products=True)
     assert min(answers.values()) > 50, answers
@@ -185,3 +190,35 @@ def test_products_do_not_depend_on_where_an_operand_starts():
                     A, V = A.T, V.T
                 got, want = (x @ V, x @ A) if vec_first else (V @ x, A @ x)
                 assert np.array_equal(got.view(np.int64), want.view(np.int64)), (sa, off)
+
+
+def test_written_out_products_are_blas_here():
+    """The check behind B[2] finds the written-out 3 x 3 products BLAS's bits for 2, 4 and 6 agents
+    (where it did not, the tick would call BLAS: still the same bits, only slower)."""
+    assert all(hold_fused_matches(n) for n in (2, 4, 6))
+
+
+def test_saturate_norm_takes_the_ticks_norms_for_that_thrust_only():
+    """After a fused tick (no thrust past the limit), compiled_saturate_norm answers the tick's norms
+    for that very thrust, bit for bit control.saturate_norm's; for any other array (or another
+    limit) its own, and the tick's answer is taken once."""
+    from graspdebris.sim import control_kernels as ck
+
+    rng = np.random.default_rng(12)
+    (c,), acc = _controllers(rng, 1)
+    R0 = random_rotations(rng, 1)[0]
+    kin = SimpleNamespace(debris_rotation=R0, debris_position=np.zeros(3), debris_velocity=np.zeros(3),
+                          debris_rate=np.zeros(3), pad_body=P.copy(), pad_velocity=np.zeros((4, 3)))
+    taken = 0
+    for t in range(40):
+        a_w = 0.5 * acc * (E @ R0.T) + 1e-3 * acc * rng.standard_normal(3)
+        thrust, _ = c.hold_command(kin, a_w, 0.5, R0, None, False, None, np.zeros(3), np.zeros(3), np.zeros(3))
+        tmax = c.agents.max_thrust if t % 5 else 0.5 * c.agents.max_thrust
+        given = ck.given_norms[0]
+        taken += given is not None and given[0] is thrust and tmax == given[1]
+        T = thrust if t % 7 else thrust.copy()
+        got, want = ck.compiled_saturate_norm(T, tmax), control.saturate_norm(T.copy(), tmax)
+        assert ck.given_norms[0] is None
+        for x, y in zip(got, want):
+            assert_same(np.asarray(x, float), np.asarray(y, float))
+    assert taken > 20
