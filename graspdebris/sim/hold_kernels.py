@@ -17,6 +17,8 @@ tests/unit/test_hold_kernels.py checks it against the Python path on random draw
  Where B[2] is 1 (sim/hold_tick.py's check on the machine finds it gives the
 BLAS calls' bits) the 3 x 3 products are written out as OpenBLAS's own arithmetic (gemm: fused
 multiply-adds over k from 0.0; gemv on a C-contiguous 3 x 3 matrix's columns: plain sums from 0.0),
+where B[2] is 2 the matrix-vector products A @ x of C-contiguous A (gemv: four lanes of fused
+multiply-adds, (l0 + l2) + (l1 + l3), the rest onto it; three columns: their own order), 3 both;
 no BLAS call each.
 
 :class:`~graspdebris.sim.hold_tick.HoldTick` keeps the constants packed in one float array B (:func:`layout`: ``c``, the
@@ -95,7 +97,25 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
     Z, Za = B[oZ:oZ + 3 * n * n].reshape(n, 3 * n), B[oZa:oZa + 3 * n].reshape(n, 3)
     Sf, Sa = B[oSf:oSf + 18 * n * n].reshape(6 * n, 3 * n), B[oSa:oSa + 18 * n].reshape(6 * n, 3)
     K = B[oK:oK + 27 * n].reshape(3 * n, 9)
-    own = B[2] != 0.0  # the 3x3 products as OpenBLAS's own arithmetic (hold_fused.py's check), not its calls
+    own, ownv = B[2] == 1.0 or B[2] == 3.0, B[2] >= 2.0  # (bits: 1 the 3 x 3 products, 2 the matrix-vector ones)
+
+    def mv(A, x):  # A @ x, A (p, k) C-contiguous: gemv's 4 lanes of fused multiply-adds here, 3 x 3 its own order
+        p, k = A.shape
+        y = np.empty(p)
+        kk = k - k % 4
+        for i in range(p):
+            if k == 3:
+                y[i] = _fma(A[i, 2], x[2], _fma(A[i, 0], x[0], A[i, 1] * x[1]))
+                continue
+            l0 = l1 = l2 = l3 = 0.0
+            for q in range(0, kk, 4):
+                l0, l1 = _fma(A[i, q], x[q], l0), _fma(A[i, q + 1], x[q + 1], l1)
+                l2, l3 = _fma(A[i, q + 2], x[q + 2], l2), _fma(A[i, q + 3], x[q + 3], l3)
+            s = (l0 + l2) + (l1 + l3)
+            for q in range(kk, k):
+                s = _fma(A[i, q], x[q], s)
+            y[i] = s
+        return y
 
     def vm(x, A):  # x @ A, A (3, 3) C-contiguous (or the transpose's A.T @ x): gemv's sums from 0.0
         y = np.empty(3)
@@ -156,7 +176,8 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
     x = np.empty(3)
     for k in range(3):
         x[k] = c[4] * e[k] - c[5] * w_d[k]
-    tau_b = inertia @ (vm(x, R_d) if own else R_d.T @ x)
+    y3 = vm(x, R_d) if own else R_d.T @ x
+    tau_b = mv(inertia, y3) if ownv else inertia @ y3
     # control_kernels.wrench_limited (sides at c[48:72], has_reserve c[8], AUTHORITY_USE c[3])
     use = c[3]
     v = np.empty(6)
@@ -210,7 +231,8 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
     nv = nb
     if ok and nv > 0:  # z @ vz, vz (9, k) as numpy has it: its transpose's rows stored (B[1]: F order), or its rows
         if B[1] != 0.0:
-            vv = z @ B[ovz:ovz + 9 * nb].reshape(nb, 9).T
+            V = B[ovz:ovz + 9 * nb].reshape(nb, 9)
+            vv = mv(V, z) if ownv else z @ V.T
         else:
             vv = z @ B[ovz:ovz + 9 * nb].reshape(9, nb)
         o = 10 + 3 * n
@@ -222,7 +244,7 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
                 break
     f = np.empty((n, 3))
     if ok:
-        kz = K @ z
+        kz = mv(K, z) if ownv else K @ z
         for i in range(n):
             for j in range(3):
                 f[i, j] = L[10 + 3 * i + j] + kz[3 * i + j]
@@ -236,7 +258,10 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
                 break
     if ok:
         fr = f.reshape(3 * n)
-        zf, za, sf, sa = Z @ fr, Za @ af, Sf @ fr, Sa @ af
+        if ownv:
+            zf, za, sf, sa = mv(Z, fr), mv(Za, af), mv(Sf, fr), mv(Sa, af)
+        else:
+            zf, za, sf, sa = Z @ fr, Za @ af, Sf @ fr, Sa @ af
         main_lim, rcs_lim = c[33], c[34]
         for i in range(n):
             mm = zf[i] + za[i]
@@ -296,8 +321,8 @@ def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_wor
 
 def layout(n: int, k: int) -> tuple[int, ...]:
     """B's offsets for n agents and k basis rows: (c, vee, inertia, Z, Za, Sf, Sa, K, L, vz, size); B[0] = k,
-    B[1] = 1 where vz's transpose is stored (vz F-contiguous), 0 where vz is; B[2] = 1: the 3 x 3 products
-    written out (module docstring); B[3] the thrust limit of the norms' test (max thrust x (1 + 1e-9))."""
+    B[1] = 1 where vz's transpose is stored (vz F-contiguous), 0 where vz is; B[2] which products are
+    written out (module docstring: 0 none, 1, 2, 3); B[3] the thrust limit of the norms' test (max thrust x (1 + 1e-9))."""
     def pad(x):
         return (x + 7) // 8 * 8
     oc = 8

@@ -21,7 +21,7 @@ class HoldTick:
                  max_thrust: float):
         self._k, self.n = k, n
         self.max_thrust, self._lim = max_thrust, max_thrust * (1 + 1e-9)  # (compiled_saturate_norm's limit)
-        self._own = hold_fused_matches(n)  # the 3 x 3 products written out (B[2])
+        self._own = hold_products(n)  # the products written out (B[2])
         self._head = [float(debris_mass), float(mass), PUSH_RESERVE, AUTHORITY_USE]
         self._tail = [alpha, mass * gains.kp_hold, mass * gains.kd_hold]
         self._inertia = np.ascontiguousarray(inertia, float)
@@ -72,7 +72,7 @@ class HoldTick:
             buf = np.zeros(size + 8)  # from a 64-byte boundary
             start = (-buf.ctypes.data // 8) % 8
             B = buf[start:start + size]
-            B[0], B[2], B[3] = k, 1.0 if self._own else 0.0, self._lim
+            B[0], B[2], B[3] = k, float(self._own), self._lim
             B[ov:ov + 27], B[oi:oi + 9] = VEE9_T.ravel(), self._inertia.ravel()
             Sf, Sa, _, Z, Za = pk[3:8]
             B[oZ:oZ + Z.size], B[oZa:oZa + Za.size] = Z.ravel(), Za.ravel()
@@ -119,8 +119,9 @@ def _same(a, b) -> bool:
 
 
 @functools.cache
-def hold_fused_matches(n: int, draws: int = 400) -> bool:
-    """``hold_tick`` with its 3 x 3 products written out (B[2] = 1) gives the BLAS calls' bits (B[2] = 0)
+def hold_fused_matches(n: int, draws: int = 400, mask: int = 1) -> bool:
+    """``hold_tick`` with the products ``mask`` names written out (B[2] = mask: 1 the 3 x 3 ones, 2 the
+    matrix-vector ones, 3 both) gives the BLAS calls' bits (B[2] = 0)
     for n agents on this machine: every output of both on random ticks through each branch (the
     position hold or none, the wrench limit's three ways, the LP's answer 2 and the norms' 3;
     many magnitudes, signed zeros, inf and NaN); False without the compiled kernel."""
@@ -156,7 +157,7 @@ def hold_fused_matches(n: int, draws: int = 400) -> bool:
                rows(3), rows(n, 3), rows(n, 3), rows(n, 3), rows(n, 3), np.ones(n, bool))
         r, fa = rows(3, odd=False), rows(3, odd=False)
         outs = []
-        for own in (1.0, 0.0):
+        for own in (float(mask), 0.0):
             B[2] = own
             r_i, o = r.copy(), (np.zeros((n, 3)), np.zeros((n + 3, 3)), np.zeros(n), np.zeros(n, bool))
             st = k(*ins, r_i, fa, B, *o)
@@ -164,3 +165,11 @@ def hold_fused_matches(n: int, draws: int = 400) -> bool:
         if not all(_same(a, b) for a, b in zip(*outs)):
             return False
     return True
+
+
+def hold_products(n: int) -> int:
+    """B[2] for n agents: the written-out products this machine's check finds BLAS's bits (3, 1, 2 or 0)."""
+    for mask in (3, 1, 2):
+        if hold_fused_matches(n, mask=mask):
+            return mask
+    return 0

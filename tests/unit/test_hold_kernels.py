@@ -14,7 +14,7 @@ from graspdebris.agent.capability import stack_burn
 from graspdebris.agent.model import AgentModel
 from graspdebris.jit import compiled
 from graspdebris.sim import control, hold_kernels
-from graspdebris.sim.hold_tick import hold_fused_matches
+from graspdebris.sim.hold_tick import hold_fused_matches, hold_products
 from graspdebris.sim.control import Gains
 from graspdebris.sim.controller import AgentParams, FormationController, GraspPoints
 
@@ -142,7 +142,7 @@ def test_hold_tick_against_its_python_function():
         B = B0.copy()  # (its c and last-LP segments spoilt)
         B[oc:oc + 88], B[oL:oL + 22] = _spoil(rng, B0[oc:oc + 88], bad / 10), _spoil(rng, B0[oL:oL + 22], bad / 10)
         outs = []
-        for f, own in ((k, 1.0 if hold_fused_matches(4) else 0.0), (py, 0.0)):  # (written-out products: compiled only)
+        for f, own in ((k, float(hold_products(4))), (py, 0.0)):  # (written-out products: compiled only)
             B[2] = own
             r_i, o = r.copy(), [np.zeros((4, 3)), np.zeros((7, 3)), np.zeros(4), np.zeros(4, bool)]
             st = f(*ins, r_i, fa, B, *o)
@@ -193,9 +193,10 @@ def test_products_do_not_depend_on_where_an_operand_starts():
 
 
 def test_written_out_products_are_blas_here():
-    """The check behind B[2] finds the written-out 3 x 3 products BLAS's bits for 2, 4 and 6 agents
-    (where it did not, the tick would call BLAS: still the same bits, only slower)."""
+    """The check behind B[2] finds the written-out 3 x 3 products BLAS's bits for 2, 4 and 6 agents and
+    the matrix-vector ones for 4 (where it did not, the tick would call BLAS: the same bits, slower)."""
     assert all(hold_fused_matches(n) for n in (2, 4, 6))
+    assert hold_products(4) == 3
 
 
 def test_saturate_norm_takes_the_ticks_norms_for_that_thrust_only():
