@@ -37,7 +37,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..jit import compiled, enabled, kernel
-from .limited import AUTHORITY_USE, PUSH_RESERVE
 
 _EPS = np.zeros((3, 3, 3))
 _EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
