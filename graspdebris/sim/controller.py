@@ -212,18 +212,20 @@ class FormationController:
         """
         fz, st = self._fused if self._kernels is not None else None, 1
         if fz is not None and tau_b is None and not (observer or riders or self._track_normals):  # (one call)
-            st, thrust, W, norm, clipped = fz(kin, a_w, f_min, R_ref, pos_ref, present, cw_debris, accel_world,
-                                              self.residual_accel, self.force_accel, self.grasp, self.allocator,
-                                              self._limited, self._sides)
+            st, X, norm, clipped = fz(kin, a_w, f_min, R_ref, pos_ref, present, cw_debris, accel_world,
+                                      self.residual_accel, self.force_accel, self.grasp, self.allocator, self._limited,
+                                      self._sides)
             if st == 0 or st == 3:  # (sim/hold_kernels.py: this path's floats, the allocator's fast path taken)
-                n = len(thrust)
-                self.force_accel, self.last_force, self.stack_accel, self.rider_accel = W[n], W[:n], W[n + 1], 0.0
+                n = len(norm)
+                thrust = X[:n]
+                self.force_accel, self.last_force, self.stack_accel, self.rider_accel = X[2 * n], X[n:2 * n], \
+                    X[2 * n + 1], 0.0
                 if st == 0:  # no thrust past the limit: saturate_norm's answer known (control_kernels.given_norms)
                     given_norms[0] = (thrust, fz.max_thrust, norm, clipped)
                 return thrust, True
         if st == 2:  # the same wrench, the allocator's fast path failed: its LP
-            n = len(thrust)
-            f_b, ok = self.allocator.resolve(W[n], W[n + 1], f_min, W[n + 2])
+            n = 2 * len(norm)
+            f_b, ok = self.allocator.resolve(X[n], X[n + 1], f_min, X[n + 2])
         else:
             f_b, ok, tau_b = self._hold_allocate(kin, a_w, f_min, R_ref, pos_ref, observer, cw_debris, accel_world,
                                                  angular_accel_body, tau_b)

@@ -72,14 +72,14 @@ def fused_hold_tick():
 
 @kernel(error_model="numpy")
 def hold_tick(R_d, w_d, p_d, v_d, a_w, R_ref, pos_ref, has_pos, f_min, accel_world, cw_debris, pad_b, vrel_w,
-              hold_b, nrm_b, present, r, force_accel, B, thrust, W, norm, clipped):
-    """One hold tick (module docstring); B the packed constants as :func:`layout` lays them out; W
-    (n + 3, 3) the forces (world) and o2; norm (n,), clipped (n,) control.saturate_norm's test."""
+              hold_b, nrm_b, present, r, force_accel, B, X, norm, clipped):
+    """One hold tick (module docstring); B the packed constants as :func:`layout` lays them out; X
+    (2n + 3, 3) the thrust, the forces (world) and o2; norm (n,), clipped (n,) saturate_norm's test."""
     for i in range(present.shape[0]):
         if not present[i]:
             return 1
     n = pad_b.shape[0]
-    f_w, o2 = W[:n], W[n:n + 3]
+    thrust, f_w, o2 = X[:n], X[n:2 * n], X[2 * n:2 * n + 3]
     nb = int(B[0])  # basis rows (layout's offsets, each segment from a multiple of 8 entries)
     oc = 8
     ov = oc + (72 + 4 * n + 7) // 8 * 8

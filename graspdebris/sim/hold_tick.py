@@ -14,7 +14,7 @@ from .limited import AUTHORITY_USE, PUSH_RESERVE
 class HoldTick:
     """The controller's compiled hold tick: ``hold_tick`` with its packed constants (None from
     :meth:`make` where numba is not in use). Called with the tick's inputs and the controller's
-    state; -> (status, thrust (n, 3), W (n + 3, 3): the forces (world) then o2, the thrust's norms (n,),
+    state; -> (status, X (2n + 3, 3): the thrust, the forces (world) then o2, the thrust's norms (n,),
     which are past the limit (n,)) as ``hold_tick`` answers."""
 
     def __init__(self, k, n: int, mass: float, debris_mass: float, inertia: np.ndarray, gains, alpha: float,
@@ -28,6 +28,7 @@ class HoldTick:
         self._key: tuple = (None, None, None, None)  # (L, limited, authority entries) B was made for
         self._B = self._maps = self._pk = None  # the packed constants (layout), for the allocator's maps and pack
         self._all = np.ones(n, bool)
+        self._ref = None  # the last tick's attitude reference (C-contiguous)
 
     @classmethod
     def make(cls, n: int, mass: float, debris_mass: float, inertia: np.ndarray, gains, alpha: float,
@@ -94,22 +95,23 @@ class HoldTick:
         fp = getattr(allocator, "fused_pack", None)  # (FormationAllocator's; None: another allocator)
         pk = None if fp is None else fp()
         if pk is None or limited[5] is None:
-            return 1, None, None, None, None
+            return 1, None, None, None
         if pk is not self._pk or limited is not self._key[1]:
             self._build(pk, limited, sides)
         R_d, n = kin.debris_rotation, self.n
-        thrust, W, norm, clipped = np.empty((n, 3)), np.empty((n + 3, 3)), np.empty(n), np.empty(n, np.bool_)
+        X, norm, clipped = np.empty((2 * n + 3, 3)), np.empty(n), np.empty(n, np.bool_)
         p_d = kin.debris_position
         try:
-            if not (R_d.flags.c_contiguous and R_ref.flags.c_contiguous and a_w.flags.c_contiguous):
-                return 1, None, None, None, None  # (the products' operands as numpy has them: contiguous ones only)
+            if not (R_d.flags.c_contiguous and (R_ref is self._ref or R_ref.flags.c_contiguous) and a_w.flags.c_contiguous):
+                return 1, None, None, None  # (the products' operands as numpy has them: contiguous ones only)
+            self._ref = R_ref  # (the same reference the next tick: C-contiguous still, no flags to ask)
             st = self._k(R_d, kin.debris_rate, p_d, kin.debris_velocity, a_w, R_ref,
                          p_d if pos_ref is None else np.asarray(pos_ref, float), pos_ref is not None, f_min, accel_world,
                          cw_debris, kin.pad_body, kin.pad_velocity, grasp.hold_b, grasp.normal_b,
-                         self._all if present is None else present, r, force_accel, self._B, thrust, W, norm, clipped)
+                         self._all if present is None else present, r, force_accel, self._B, X, norm, clipped)
         except (AttributeError, self._typing_error):  # a list, integers: the usual path (nothing written)
-            return 1, None, None, None, None
-        return st, thrust, W, norm, clipped
+            return 1, None, None, None
+        return st, X, norm, clipped
 
 
 def _same(a, b) -> bool:
@@ -159,7 +161,7 @@ def hold_fused_matches(n: int, draws: int = 400, mask: int = 1) -> bool:
         outs = []
         for own in (float(mask), 0.0):
             B[2] = own
-            r_i, o = r.copy(), (np.zeros((n, 3)), np.zeros((n + 3, 3)), np.zeros(n), np.zeros(n, bool))
+            r_i, o = r.copy(), (np.zeros((2 * n + 3, 3)), np.zeros(n), np.zeros(n, bool))
             st = k(*ins, r_i, fa, B, *o)
             outs.append((float(st), r_i, *o))
         if not all(_same(a, b) for a, b in zip(*outs)):

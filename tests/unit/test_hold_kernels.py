@@ -144,7 +144,7 @@ def test_hold_tick_against_its_python_function():
         outs = []
         for f, own in ((k, float(hold_products(4))), (py, 0.0)):  # (written-out products: compiled only)
             B[2] = own
-            r_i, o = r.copy(), [np.zeros((4, 3)), np.zeros((7, 3)), np.zeros(4), np.zeros(4, bool)]
+            r_i, o = r.copy(), [np.zeros((11, 3)), np.zeros(4), np.zeros(4, bool)]
             st = f(*ins, r_i, fa, B, *o)
             outs.append((st, r_i, *o))
         assert outs[0][0] == outs[1][0]
