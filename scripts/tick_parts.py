@@ -63,11 +63,11 @@ def main() -> None:
     sim, _ = squeezed_sim(LDEF, 4, 9700.0, servicer=not a.ideal)
     parts = [(type(sim.controller), ("hold_command", "attitude_torques")),
              (type(sim.stepper), ("advance", "kinematics", "apply", "cw_accelerations", "cw_debris")),
-             (type(sim.sensing), ("kinematics", "pads_in_contact", "delta_v", "debris_acceleration",
+             (type(sim.sensing), ("observe", "kinematics", "pads_in_contact", "delta_v", "debris_acceleration",
                                   "debris_angular_acceleration")),
              (type(sim.contact_query), ("presence",)), (type(sim), ("_apply",)), (flight, ("_tick_end", "saturate_norm"))]
     if sim.allocator is not None:
-        parts.append((type(sim.allocator), ("__call__", "authority")))
+        parts.append((type(sim.allocator), ("__call__", "resolve", "authority")))
     if sim.thrusters is not None:
         parts += [(type(sim.thrusters), ("__call__",)), (type(sim.thrusters.act), ("__call__",))]
     for owner, names in parts:
