@@ -38,6 +38,8 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 
+import numpy as np
+
 _numba = None  # the module once imported; False: not available or switched off
 
 
@@ -89,3 +91,50 @@ def kernel(f: Callable | None = None, *, error_model: str = "python"):
 def compiled(k: Kernel) -> Callable | None:
     """The compiled kernel, or None (no numba, or GRASPDEBRIS_NO_JIT): use the Python path."""
     return k.get()
+
+
+_fma_intrinsic = None  # numba's fused multiply-add, once made (with_fma)
+
+
+def with_fma(namespace: dict, k: Kernel):
+    """``compiled(k)`` for a kernel that calls its module's ``_fma(a, b, c)``: that global (a
+    stand-in that raises, in Python) becomes numba's fused multiply-add (llvm.fma: a * b + c
+    rounded once) first, made once per process; None where ``compiled`` gives None. namespace:
+    the kernel module's ``globals()`` (numba reads the kernel's globals from there)."""
+    global _fma_intrinsic
+    if not enabled():
+        return None
+    if _fma_intrinsic is None:
+        from numba import types
+        from numba.extending import intrinsic
+
+        @intrinsic
+        def fma(typingctx, a, b, c):
+            sig = types.float64(types.float64, types.float64, types.float64)
+            return sig, lambda context, builder, signature, args: builder.fma(*args)
+
+        _fma_intrinsic = fma
+    namespace["_fma"] = _fma_intrinsic
+    return compiled(k)
+
+
+def awkward_floats(rng, shape, nonfinite: bool):
+    """Random floats for the machine checks of the kernels that copy a library's summation order
+    (many magnitudes, 3% zeros, 3% negative zeros; with ``nonfinite`` 1% inf and 1% NaN)."""
+    x = rng.standard_normal(shape) * np.exp(rng.uniform(-6.0, 6.0, shape))
+    u = rng.random(shape)
+    x[u < 0.03] = 0.0
+    x[(u >= 0.03) & (u < 0.06)] = -0.0
+    if nonfinite:
+        x[(u >= 0.06) & (u < 0.07)] = np.inf
+        x[(u >= 0.07) & (u < 0.08)] = np.nan
+    return x
+
+
+def same_bits(a, b) -> bool:
+    """a and b hold the same floats bit for bit (NaN where the other has NaN, any payload)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.shape != b.shape:
+        return False
+    na, nb = np.isnan(a), np.isnan(b)
+    return bool(np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64)))

@@ -12,7 +12,7 @@ import functools
 
 import numpy as np
 
-from ..jit import compiled, enabled, kernel
+from ..jit import awkward_floats, compiled, kernel, same_bits, with_fma
 
 
 @kernel
@@ -109,25 +109,10 @@ def _fma(a, b, c):  # pragma: no cover (replaced by numba's fused multiply-add: 
     raise RuntimeError("a compiled kernel's fused multiply-add")
 
 
-_FMA_STAND_IN = _fma
-
-
 def fused_tick():
     """The compiled ``servicer_tick`` with this module's ``_fma`` numba's fused multiply-add
     (llvm.fma: a * b + c rounded once), or None (no numba, GRASPDEBRIS_NO_JIT)."""
-    if not enabled():
-        return None
-    if _fma is _FMA_STAND_IN:  # (made once)
-        from numba import types
-        from numba.extending import intrinsic
-
-        @intrinsic
-        def fma(typingctx, a, b, c):
-            sig = types.float64(types.float64, types.float64, types.float64)
-            return sig, lambda context, builder, signature, args: builder.fma(*args)
-
-        globals()["_fma"] = fma
-    return compiled(servicer_tick)
+    return with_fma(globals(), servicer_tick)
 
 
 @kernel  # (error_model "python", as wheels_pass and pairs_pass: a division by zero raises)
@@ -303,14 +288,7 @@ def tick_fused_matches(n: int, draws: int = 400) -> bool:
     rng = np.random.default_rng(20261225 + n)
     for d in range(draws):
         def rows(*shape):
-            x = rng.standard_normal(shape) * np.exp(rng.uniform(-6.0, 6.0, shape))
-            u = rng.random(shape)
-            x[u < 0.03] = 0.0
-            x[(u >= 0.03) & (u < 0.06)] = -0.0
-            if d % 4 == 0:
-                x[(u >= 0.06) & (u < 0.07)] = np.inf
-                x[(u >= 0.07) & (u < 0.08)] = np.nan
-            return x
+            return awkward_floats(rng, shape, d % 4 == 0)
 
         par = np.abs(rng.standard_normal(13)) + 0.1
         par[6] = 1e30 if d % 3 else 1.0  # the pairs' limit: most ticks within it
@@ -323,7 +301,6 @@ def tick_fused_matches(n: int, draws: int = 400) -> bool:
             code, out = k(*args, st, ac, pk, 0.5, fused)
             outs.append((np.array([float(code)]), out if code else out[:0], st, ac, pk))
         for a, b in zip(*outs):
-            na, nb = np.isnan(a), np.isnan(b)
-            if not (np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64))):
+            if not same_bits(a, b):
                 return False
     return True

@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-from ..jit import compiled, enabled, kernel
+from ..jit import awkward_floats, compiled, kernel, same_bits, with_fma
 
 
 @kernel
@@ -144,26 +144,11 @@ def _fma(a, b, c):  # pragma: no cover (replaced by numba's fused multiply-add: 
     raise RuntimeError("a compiled kernel's fused multiply-add")
 
 
-_FMA_STAND_IN = _fma
-
-
 def fused_seen_step():
     """The compiled :func:`seen_step` with this module's ``_fma`` numba's fused multiply-add
     (llvm.fma: a * b + c rounded once), or None (no numba, GRASPDEBRIS_NO_JIT); as
     agent/actuator_kernels.py's ``fused_tick``."""
-    if not enabled():
-        return None
-    if _fma is _FMA_STAND_IN:  # (made once)
-        from numba import types
-        from numba.extending import intrinsic
-
-        @intrinsic
-        def fma(typingctx, a, b, c):
-            sig = types.float64(types.float64, types.float64, types.float64)
-            return sig, lambda context, builder, signature, args: builder.fma(*args)
-
-        globals()["_fma"] = fma
-    return compiled(seen_step)
+    return with_fma(globals(), seen_step)
 
 
 @kernel
@@ -288,12 +273,7 @@ def seen_fused_matches(n: int, draws: int = 400) -> bool:
     rng = np.random.default_rng(20261228 + n)
     for d in range(draws):
         def rows(*shape):
-            x = rng.standard_normal(shape) * np.exp(rng.uniform(-6.0, 6.0, shape))
-            u = rng.random(shape)
-            x[u < 0.03], x[(u >= 0.03) & (u < 0.06)] = 0.0, -0.0
-            if d % 4 == 0:
-                x[(u >= 0.06) & (u < 0.07)], x[(u >= 0.07) & (u < 0.08)] = np.inf, np.nan
-            return x
+            return awkward_floats(rng, shape, d % 4 == 0)
 
         e, consts = rng.standard_normal(12) * 1e-3, np.concatenate([rows(12), [0.9], rows(4), rows(9), rows(3 * n)])
         args = (consts, rows(12) * 1e-3, rows(n, 3, 3), rows(n, 3), rows(3, 3), rows(3), rows(3), rows(3),
@@ -309,8 +289,7 @@ def seen_fused_matches(n: int, draws: int = 400) -> bool:
                 continue
             outs.append((ee, buf))
         for a, b in zip(*outs):
-            na, nb = np.isnan(a), np.isnan(b)
-            if not (np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64))):
+            if not same_bits(a, b):
                 return False
     return True
 

@@ -18,7 +18,7 @@ import numpy as np
 
 import functools
 
-from ..jit import compiled, enabled, kernel
+from ..jit import awkward_floats, compiled, kernel, same_bits, with_fma
 
 # kind: how the reaction's ``less`` is formed (sim/controller.py attitude_torques)
 NO_REACTION = 0  # not holding, no pad touched: agent_torques (no + 0.0 on the rows)
@@ -37,25 +37,10 @@ def _fma(a, b, c):  # pragma: no cover (replaced by numba's fused multiply-add: 
     raise RuntimeError("a compiled kernel's fused multiply-add")
 
 
-_FMA_STAND_IN = _fma
-
-
 def fused_attitude_pass():
     """The compiled ``attitude_pass`` with this module's ``_fma`` numba's fused multiply-add
     (llvm.fma: a * b + c rounded once), or None (no numba, GRASPDEBRIS_NO_JIT)."""
-    if not enabled():
-        return None
-    if _fma is _FMA_STAND_IN:  # (made once)
-        from numba import types
-        from numba.extending import intrinsic
-
-        @intrinsic
-        def fma(typingctx, a, b, c):
-            sig = types.float64(types.float64, types.float64, types.float64)
-            return sig, lambda context, builder, signature, args: builder.fma(*args)
-
-        globals()["_fma"] = fma
-    return compiled(attitude_pass)
+    return with_fma(globals(), attitude_pass)
 
 
 @kernel(error_model="numpy")
@@ -198,18 +183,12 @@ def attitude_fused_matches(n: int, draws: int = 400) -> bool:
     rng = np.random.default_rng(20261226 + n)
     for d in range(draws):
         def rows(*shape):
-            x = rng.standard_normal(shape) * np.exp(rng.uniform(-6.0, 6.0, shape))
-            u = rng.random(shape)
-            x[u < 0.03], x[(u >= 0.03) & (u < 0.06)] = 0.0, -0.0
-            if d % 4 == 0:
-                x[(u >= 0.06) & (u < 0.07)], x[(u >= 0.07) & (u < 0.08)] = np.inf, np.nan
-            return x
+            return awkward_floats(rng, shape, d % 4 == 0)
 
         const = np.concatenate([rows(4), rows(9 * n), VEE_MATRIX.ravel()])
         args = (rows(3, 3), rows(n, 3, 3), rows(n, 3), rows(3), rows(n, 3), rows(3), rows(n, 3), rng.random(n) < 0.5,
                 const, d % 4, d % 5 == 0)
         a, b = k(*args, True), k(*args, False)
-        na, nb = np.isnan(a), np.isnan(b)
-        if not (np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64))):
+        if not same_bits(a, b):
             return False
     return True

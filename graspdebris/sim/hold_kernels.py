@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..jit import compiled, enabled, kernel
+from ..jit import compiled, kernel, with_fma
 
 _EPS = np.zeros((3, 3, 3))
 _EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
@@ -49,25 +49,10 @@ def _fma(a, b, c):  # pragma: no cover (replaced by numba's fused multiply-add: 
     raise RuntimeError("a compiled kernel's fused multiply-add")
 
 
-_FMA_STAND_IN = _fma
-
-
 def fused_hold_tick():
     """The compiled ``hold_tick`` with this module's ``_fma`` numba's fused multiply-add (llvm.fma:
     a * b + c rounded once), or None (no numba, GRASPDEBRIS_NO_JIT)."""
-    if not enabled():
-        return None
-    if _fma is _FMA_STAND_IN:  # (made once)
-        from numba import types
-        from numba.extending import intrinsic
-
-        @intrinsic
-        def fma(typingctx, a, b, c):
-            sig = types.float64(types.float64, types.float64, types.float64)
-            return sig, lambda context, builder, signature, args: builder.fma(*args)
-
-        globals()["_fma"] = fma
-    return compiled(hold_tick)
+    return with_fma(globals(), hold_tick)
 
 
 @kernel(error_model="numpy")

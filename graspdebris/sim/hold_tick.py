@@ -7,6 +7,7 @@ import functools
 
 import numpy as np
 
+from ..jit import awkward_floats, same_bits
 from .hold_kernels import VEE9_T, fused_hold_tick, layout
 from .limited import AUTHORITY_USE, PUSH_RESERVE
 
@@ -114,12 +115,6 @@ class HoldTick:
         return st, X, norm, clipped
 
 
-def _same(a, b) -> bool:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    na, nb = np.isnan(a), np.isnan(b)
-    return bool(np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64)))
-
-
 @functools.cache
 def hold_fused_matches(n: int, draws: int = 400, mask: int = 1) -> bool:
     """``hold_tick`` with the products ``mask`` names written out (B[2] = mask: 1 the 3 x 3 ones, 2 the
@@ -135,14 +130,7 @@ def hold_fused_matches(n: int, draws: int = 400, mask: int = 1) -> bool:
     oc, ov, oi, oZ, oZa, oSf, oSa, oK, oL, ovz, size = layout(n, nb)
     for d in range(draws):
         def rows(*shape, odd=d % 4 == 0):
-            x = rng.standard_normal(shape) * np.exp(rng.uniform(-6.0, 6.0, shape))
-            u = rng.random(shape)
-            x[u < 0.03] = 0.0
-            x[(u >= 0.03) & (u < 0.06)] = -0.0
-            if odd:
-                x[(u >= 0.06) & (u < 0.07)] = np.inf
-                x[(u >= 0.07) & (u < 0.08)] = np.nan
-            return x
+            return awkward_floats(rng, shape, odd)
 
         B = rows(size, odd=False)
         B[0], B[1], B[3] = nb, float(d % 2), abs(B[3]) if d % 3 else np.inf
@@ -164,7 +152,7 @@ def hold_fused_matches(n: int, draws: int = 400, mask: int = 1) -> bool:
             r_i, o = r.copy(), (np.zeros((2 * n + 3, 3)), np.zeros(n), np.zeros(n, bool))
             st = k(*ins, r_i, fa, B, *o)
             outs.append((float(st), r_i, *o))
-        if not all(_same(a, b) for a, b in zip(*outs)):
+        if not all(same_bits(a, b) for a, b in zip(*outs)):
             return False
     return True
 

@@ -16,7 +16,7 @@ import functools
 
 import numpy as np
 
-from ..jit import compiled, enabled, kernel
+from ..jit import awkward_floats, compiled, kernel, same_bits, with_fma
 
 
 @kernel
@@ -138,26 +138,11 @@ def _fma(a, b, c):  # pragma: no cover (replaced by numba's fused multiply-add: 
     raise RuntimeError("a compiled kernel's fused multiply-add")
 
 
-_FMA_STAND_IN = _fma
-
-
 def fused_truth_read():
     """The compiled :func:`truth_read` with this module's ``_fma`` numba's fused multiply-add
     (llvm.fma: a * b + c rounded once), or None (no numba, GRASPDEBRIS_NO_JIT); as
     agent/actuator_kernels.py's ``fused_tick``."""
-    if not enabled():
-        return None
-    if _fma is _FMA_STAND_IN:  # (made once)
-        from numba import types
-        from numba.extending import intrinsic
-
-        @intrinsic
-        def fma(typingctx, a, b, c):
-            sig = types.float64(types.float64, types.float64, types.float64)
-            return sig, lambda context, builder, signature, args: builder.fma(*args)
-
-        globals()["_fma"] = fma
-    return compiled(truth_read)
+    return with_fma(globals(), truth_read)
 
 
 @kernel(error_model="numpy")
@@ -258,19 +243,13 @@ def truth_fused_matches(N: int, draws: int = 400) -> bool:
     rng = np.random.default_rng(20261227 + N)
     for d in range(draws):
         def rows(*shape):
-            x = rng.standard_normal(shape) * np.exp(rng.uniform(-6.0, 6.0, shape))
-            u = rng.random(shape)
-            x[u < 0.03], x[(u >= 0.03) & (u < 0.06)] = 0.0, -0.0
-            if d % 4 == 0:
-                x[(u >= 0.06) & (u < 0.07)], x[(u >= 0.07) & (u < 0.08)] = np.inf, np.nan
-            return x
+            return awkward_floats(rng, shape, d % 4 == 0)
 
         args = (rows(N, 3), rows(N, 9), rows(N, 6), rows(5))
         a, b = np.empty((truth_rows(N), 3)), np.empty((truth_rows(N), 3))
         k(*args, a, True)
         k(*args, b, False)
-        na, nb = np.isnan(a), np.isnan(b)
-        if not (np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64))):
+        if not same_bits(a, b):
             return False
     return True
 
