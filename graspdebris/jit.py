@@ -12,10 +12,11 @@ random inputs, NaN and inf included):
   0.0, and use it only where a check on the machine, once per process and agent count, finds it
   gives the BLAS calls' bits; elsewhere they call BLAS);
 * a matrix product (``a @ b``) may be inside a kernel where numpy's operands are contiguous:
-  numba calls the same OpenBLAS routine (gemm, gemv, dot) numpy calls, so the same bits
-  (tests/unit/test_jit.py checks it on the machine; 0 differences in 35,000 random products on
-  the project's). A strided operand is not: numpy then sums in its own loop, numba copies it and
-  calls BLAS. ``einsum`` and ``linalg`` stay in numpy, outside the kernel (their summation order
+  numba calls BLAS (gemm, gemv, dot) from scipy's bundled OpenBLAS, numpy from its own, and the
+  two builds give the same bits for these small shapes on the project's machine (0 differences
+  in 35,000 random products); ``products_match`` checks it in each process, and a kernel with
+  products is used only where it holds (``with_fma``, through which all of them are compiled). A
+  strided operand is not the same: numpy then sums in its own loop, numba copies it and calls BLAS. ``einsum`` and ``linalg`` stay in numpy, outside the kernel (their summation order
   is numpy's, not a loop's);
 * the Python path stays, as the reference the tests compare with and the path taken where
   numba is missing or ``GRASPDEBRIS_NO_JIT`` is set to anything but ``0`` or empty;
@@ -97,12 +98,13 @@ _fma_intrinsic = None  # numba's fused multiply-add, once made (with_fma)
 
 
 def with_fma(namespace: dict, k: Kernel):
-    """``compiled(k)`` for a kernel that calls its module's ``_fma(a, b, c)``: that global (a
-    stand-in that raises, in Python) becomes numba's fused multiply-add (llvm.fma: a * b + c
-    rounded once) first, made once per process; None where ``compiled`` gives None. namespace:
-    the kernel module's ``globals()`` (numba reads the kernel's globals from there)."""
+    """``compiled(k)`` for a kernel with matrix products that calls its module's ``_fma(a, b, c)``:
+    that global (a stand-in that raises, in Python) becomes numba's fused multiply-add (llvm.fma:
+    a * b + c rounded once) first, made once per process; None where ``compiled`` gives None or
+    where ``products_match`` does not hold (the caller then takes its path without the kernel).
+    namespace: the kernel module's ``globals()`` (numba reads the kernel's globals from there)."""
     global _fma_intrinsic
-    if not enabled():
+    if not enabled() or not products_match():
         return None
     if _fma_intrinsic is None:
         from numba import types
@@ -138,3 +140,40 @@ def same_bits(a, b) -> bool:
         return False
     na, nb = np.isnan(a), np.isnan(b)
     return bool(np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64)))
+
+
+@kernel
+def _product(a, b):  # pragma: no cover (compiled)
+    return a @ b
+
+
+_products = None  # products_match's answer, once per process
+
+
+def products_match() -> bool:
+    """A compiled ``a @ b`` gives numpy's bits on this machine, for the small contiguous shapes the
+    kernels use (3 x 3, (n, 3) x (3, 3), (3, 3) x (3,), (6, 12) x (12,), (3,) x (3,); 300 random
+    draws each, zeros, signed zeros, inf and NaN among them). numba's products call scipy's bundled
+    OpenBLAS, numpy's its own (two builds, of different releases here: 0.3.30 and 0.3.31); where
+    they sum differently the kernels with products are not used (``with_fma``). Checked once per
+    process (about 70 ms); ``GRASPDEBRIS_JIT_PRODUCTS=0`` answers False (to test that path)."""
+    global _products
+    if _products is None:
+        f = compiled(_product)
+        if f is None or os.environ.get("GRASPDEBRIS_JIT_PRODUCTS", "").strip() == "0":
+            _products = False
+        else:
+            rng = np.random.default_rng(20261225)
+            with np.errstate(all="ignore"):
+                _products = _products_agree(f, rng)
+    return _products
+
+
+def _products_agree(f, rng) -> bool:
+    for sa, sb in (((3, 3), (3, 3)), ((3,), (3, 3)), ((3, 3), (3,)), ((4, 3), (3, 3)), ((7, 3), (3, 3)),
+                   ((6, 12), (12,)), ((3,), (3,))):
+        for d in range(300):
+            a, b = awkward_floats(rng, sa, d % 4 == 0), awkward_floats(rng, sb, d % 4 == 0)
+            if not same_bits(f(a, b), a @ b):
+                return False
+    return True

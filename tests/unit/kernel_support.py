@@ -1,44 +1,20 @@
 """What the kernel tests share: bit-for-bit comparison, and whether a matrix product compiled in a
-kernel gives numpy's bits on this machine (graspdebris/jit.py: numba's ``@`` calls the same
-OpenBLAS routine numpy does for contiguous operands)."""
+kernel gives numpy's bits on this machine (graspdebris/jit.py ``products_match``: numba's ``@``
+calls scipy's bundled OpenBLAS, numpy its own)."""
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
-from graspdebris.jit import compiled, kernel
+from graspdebris.jit import same_bits  # noqa: F401 (the kernel tests' bit-for-bit comparison)
 
 
-@kernel
-def _product(a, b):
-    return a @ b
-
-
-def same_bits(a, b) -> bool:
-    """Bit for bit, apart from NaN payloads (NaN where the other has NaN)."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if a.shape != b.shape:
-        return False
-    na, nb = np.isnan(a), np.isnan(b)
-    return bool(np.array_equal(na, nb) and np.array_equal(a[~na].view(np.int64), b[~nb].view(np.int64)))
-
-
-@functools.cache
 def products_match() -> bool:
-    """A compiled ``a @ b`` gives numpy's bits for the small contiguous shapes the kernels use
-    (3 x 3, (n, 3) x (3, 3), (3, 3) x (3,), (6, 3n) x (3n,)) on 2,000 random draws each."""
-    mm = compiled(_product)
-    if mm is None:
-        return True  # nothing compiled: the Python path's own bits
-    rng = np.random.default_rng(20261225)
-    for sa, sb in (((3, 3), (3, 3)), ((3,), (3, 3)), ((3, 3), (3,)), ((4, 3), (3, 3)), ((6, 12), (12,)), ((3,), (3,))):
-        for _ in range(2000):
-            a, b = rng.normal(size=sa), rng.normal(size=sb)
-            if not same_bits(mm(a, b), a @ b):
-                return False
-    return True
+    """graspdebris.jit.products_match (True where nothing is compiled: the Python path's own bits)."""
+    from graspdebris.jit import enabled
+    from graspdebris.jit import products_match as match
+
+    return match() if enabled() else True
 
 
 def assert_same(compiled_value, python_value, products: bool = False) -> None:
@@ -48,3 +24,16 @@ def assert_same(compiled_value, python_value, products: bool = False) -> None:
         assert same_bits(compiled_value, python_value), (compiled_value, python_value)
     else:
         np.testing.assert_allclose(compiled_value, python_value, rtol=1e-12, atol=1e-300, equal_nan=True)
+
+
+def _products_off() -> bool:
+    from graspdebris.jit import enabled
+    from graspdebris.jit import products_match as match
+
+    return enabled() and not match()
+
+
+# the kernels with matrix products inside are off where this machine's compiled products are not
+# numpy's (graspdebris/jit.py with_fma): their tests have nothing to run there
+needs_products = __import__("pytest").mark.skipif(_products_off(), reason="compiled products differ from numpy's here: "
+                                                  "the kernels with products are off (graspdebris/jit.py)")

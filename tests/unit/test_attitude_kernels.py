@@ -16,10 +16,10 @@ from graspdebris.sim.attitude_kernels import attitude_fused_matches, attitude_pa
 from graspdebris.sim.control import Gains
 from graspdebris.sim.controller import AgentParams, FormationController, GraspPoints
 
-from kernel_support import assert_same
+from kernel_support import assert_same, needs_products
 from rotation_support import random_rotations
 
-pytestmark = [pytest.mark.skipif(compiled(attitude_pass) is None, reason="numba not available or GRASPDEBRIS_NO_JIT"),
+pytestmark = [needs_products, pytest.mark.skipif(compiled(attitude_pass) is None, reason="numba not available or GRASPDEBRIS_NO_JIT"),
               pytest.mark.filterwarnings("ignore::RuntimeWarning")]  # (NaN and inf inputs)
 
 

@@ -18,10 +18,10 @@ from graspdebris.sim.hold_tick import hold_fused_matches, hold_products
 from graspdebris.sim.control import Gains
 from graspdebris.sim.controller import AgentParams, FormationController, GraspPoints
 
-from kernel_support import assert_same
+from kernel_support import assert_same, needs_products
 from rotation_support import random_rotations
 
-pytestmark = [pytest.mark.skipif(compiled(hold_kernels.hold_tick) is None, reason="numba missing or GRASPDEBRIS_NO_JIT"),
+pytestmark = [needs_products, pytest.mark.skipif(compiled(hold_kernels.hold_tick) is None, reason="numba missing or GRASPDEBRIS_NO_JIT"),
               pytest.mark.filterwarnings("ignore::RuntimeWarning")]  # (NaN and inf inputs)
 
 AGENT = AgentModel(wheel_torque=0.1, wheel_momentum=1.0)

@@ -61,25 +61,40 @@ def test_kernels_read_no_imported_globals():
 
 def test_compiled_products_give_numpys_bits_here():
     """The premise of the kernels with matrix products inside (graspdebris/jit.py): numba's ``@``
-    calls the OpenBLAS routine numpy calls, so the same bits. Measured on the project's machine:
-    0 differences in 35,000 random products (3 x 3, (4, 3) x (3, 3), (6, 12) x (12,), ...), and a
-    strided (non-contiguous) operand differs (numpy then sums in its own loop): kernels take
-    contiguous operands only. Where a machine's BLAS differs this check says so and the kernel
-    tests fall back to agreement within rounding (tests/unit/kernel_support.py)."""
+    (scipy's bundled OpenBLAS) gives numpy's bits (its own OpenBLAS) for the kernels' small
+    contiguous shapes. Measured on the project's machine: 0 differences in 35,000 random products,
+    and a strided operand differs (numpy then sums in its own loop). Where a machine's two BLAS
+    differ ``products_match`` says so and the kernels with products are not used (``with_fma``
+    gives None): the warning says the loop runs slower there, with the same results."""
     import warnings
 
     import numpy as np
     import pytest
-    from kernel_support import _product, products_match
 
-    from graspdebris.jit import compiled
+    from graspdebris.jit import _product, compiled, products_match
 
     f = compiled(_product)
     if f is None:
         pytest.skip("numba missing or GRASPDEBRIS_NO_JIT")
     if not products_match():
-        warnings.warn("compiled matrix products differ from numpy's in the last bits on this machine", stacklevel=1)
+        warnings.warn("compiled matrix products differ from numpy's in the last bits on this machine: the kernels "
+                      "with products are off", stacklevel=1)
     a = np.arange(9.0).reshape(3, 3) / 7.0
     np.testing.assert_allclose(f(a, a), a @ a, rtol=1e-15)
     b = np.random.default_rng(3).normal(size=(4, 3, 3))[:, :, 2]  # strided: numpy's own loop, not BLAS
     np.testing.assert_allclose(f(b, a), b @ a, rtol=1e-13)
+
+
+def test_without_matching_products_the_product_kernels_are_off():
+    """GRASPDEBRIS_JIT_PRODUCTS=0 (what a machine whose two BLAS differ gets): every kernel with
+    matrix products is refused (their callers take the paths without them), the others compile."""
+    code = ("from graspdebris.jit import products_match, compiled; "
+            "from graspdebris.agent.actuator_kernels import fused_tick; from graspdebris.agent.sensor_kernels import fused_seen_step; "
+            "from graspdebris.sim.attitude_kernels import fused_attitude_pass; from graspdebris.sim.hold_kernels import fused_hold_tick; "
+            "from graspdebris.sim.kinematics_kernels import fused_truth_read; from graspdebris.sim.collision_kernels import moves; "
+            "print(products_match(), [f() is None for f in (fused_tick, fused_seen_step, fused_attitude_pass, fused_hold_tick, "
+            "fused_truth_read)], compiled(moves) is None)")
+    env = {k: v for k, v in os.environ.items() if k != "GRASPDEBRIS_NO_JIT"}
+    off = subprocess.run([sys.executable, "-c", code], env={**env, "GRASPDEBRIS_JIT_PRODUCTS": "0"}, capture_output=True,
+                         text=True, check=True).stdout.split()
+    assert off == ["False", "[True,", "True,", "True,", "True,", "True]", "False"]

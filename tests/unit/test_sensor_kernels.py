@@ -14,6 +14,7 @@ from graspdebris.agent import sensor_kernels as sk
 from graspdebris.agent.sensors import SensingParams, Sensors
 from graspdebris.jit import compiled
 from graspdebris.sim.sensed import SensorSensing
+from kernel_support import needs_products
 
 pytestmark.append(pytest.mark.skipif(compiled(sk.add_noise) is None, reason="numba missing or GRASPDEBRIS_NO_JIT"))
 
@@ -198,6 +199,7 @@ def test_sensors_navigation_without_accel():
 
 @pytest.mark.parametrize("fused", [True, False])
 @pytest.mark.parametrize("latency", [0.1, 0.0, 0.02])
+@needs_products
 def test_seen_step_is_navigation_and_attitude(latency, fused):
     """Sensors.navigation_attitude (sensor_kernels.seen_step, its products inside) against
     navigation then attitude on the Python path: the same six readings, kept solutions, error

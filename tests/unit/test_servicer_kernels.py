@@ -16,7 +16,9 @@ from graspdebris.agent.model import AgentModel
 from graspdebris.config import load_config
 from graspdebris.sim.servicer import Thrusters
 
-from kernel_support import assert_same, same_bits
+from kernel_support import assert_same, needs_products, same_bits
+
+pytestmark = needs_products
 
 
 def _thrusters(n: int, model: AgentModel, Q: np.ndarray) -> Thrusters:
