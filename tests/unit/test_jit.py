@@ -98,3 +98,35 @@ def test_without_matching_products_the_product_kernels_are_off():
     off = subprocess.run([sys.executable, "-c", code], env={**env, "GRASPDEBRIS_JIT_PRODUCTS": "0"}, capture_output=True,
                          text=True, check=True).stdout.split()
     assert off == ["False", "[True,", "True,", "True,", "True,", "True]", "False"]
+
+
+def test_kernels_with_products_are_compiled_only_through_with_fma():
+    """A kernel with a matrix product inside (``@``, ``.dot``) must not run where the compiled
+    products are not numpy's: the package compiles each such kernel only through
+    ``with_fma(globals(), kernel)`` (which checks ``products_match``), never with ``compiled``."""
+    import ast
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parents[2] / "graspdebris"
+    trees = {p: ast.parse(p.read_text()) for p in root.rglob("*.py")}
+    with_products = set()
+    for tree in trees.values():
+        for f in ast.walk(tree):
+            if isinstance(f, ast.FunctionDef) and any(
+                    getattr(d, "id", None) == "kernel" or getattr(getattr(d, "func", None), "id", None) == "kernel"
+                    for d in f.decorator_list):
+                if any(isinstance(n, ast.BinOp) and isinstance(n.op, ast.MatMult) or
+                       isinstance(n, ast.Attribute) and n.attr in ("dot", "matmul") for n in ast.walk(f)):
+                    with_products.add(f.name)
+    with_products.discard("_product")  # (jit.py's own: the products_match check itself)
+    assert {"hold_tick", "servicer_tick", "attitude_pass", "seen_step", "truth_read"} <= with_products
+    through, direct = set(), []
+    for p, tree in trees.items():
+        for c in ast.walk(tree):
+            if isinstance(c, ast.Call) and getattr(c.func, "id", None) in ("with_fma", "compiled") and c.args:
+                name = c.args[-1]
+                name = getattr(name, "id", None) or getattr(name, "attr", None)
+                if name in with_products:
+                    (through.add(name) if c.func.id == "with_fma" else direct.append(f"{p.name}: compiled({name})"))
+    assert not direct
+    assert through == with_products
