@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-from ..jit import awkward_floats, compiled, kernel, same_bits, with_fma
+from ..jit import awkward_floats, kernel, same_bits, with_fma
 
 
 @kernel

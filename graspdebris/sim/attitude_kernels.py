@@ -18,7 +18,7 @@ import numpy as np
 
 import functools
 
-from ..jit import awkward_floats, compiled, kernel, same_bits, with_fma
+from ..jit import awkward_floats, kernel, same_bits, with_fma
 
 # kind: how the reaction's ``less`` is formed (sim/controller.py attitude_torques)
 NO_REACTION = 0  # not holding, no pad touched: agent_torques (no + 0.0 on the rows)

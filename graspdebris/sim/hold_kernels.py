@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..jit import compiled, kernel, with_fma
+from ..jit import kernel, with_fma
 
 _EPS = np.zeros((3, 3, 3))
 _EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0

@@ -16,7 +16,7 @@ import functools
 
 import numpy as np
 
-from ..jit import awkward_floats, compiled, kernel, same_bits, with_fma
+from ..jit import awkward_floats, kernel, same_bits, with_fma
 
 
 @kernel
